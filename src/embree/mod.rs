@@ -1,0 +1,1 @@
+//! Safe wrapper over Debian's Embree 3.13.5.

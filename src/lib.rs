@@ -1,0 +1,14 @@
+//! penumbra: exact soft shadows from linear light sources.
+//!
+//! The analytic side is the ray-oriented buffer of Tanaka and Takahashi (see `rob`), which
+//! computes, for every receiver point, the exact set of visible light segments; the closed
+//! forms of `light` integrate the irradiance over that set. The conventional side
+//! (`sampled`) samples the light with point lights and traces one Embree shadow ray to each.
+//! Both implement the same light model, so that the sampled result converges to the
+//! analytic one as the sample count rises.
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+pub mod embree;
+pub mod light;
+pub mod scene;

@@ -1,0 +1,1 @@
+//! Procedural meshes used by the shipped scenes.

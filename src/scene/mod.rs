@@ -1,0 +1,162 @@
+//! Scenes: the plain description types that loaders produce and the renderer consumes.
+//!
+//! A scene is loaded once (`load`), and is then immutable. Triangle vertices are stored as
+//! `f32`, exactly as Embree holds them: the analytic side converts them to `f64` exactly, so
+//! that both shadow methods see the same occluders.
+
+pub mod generators;
+
+use glam::DVec3;
+
+use crate::light::LinearLight;
+
+/// A triangle mesh as both shadow methods see it.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Name for messages: the OBJ object name, the generator kind or `triangles`.
+    pub name: String,
+    /// Vertex positions in world space.
+    pub positions: Vec<[f32; 3]>,
+    /// Per-vertex shading normals (unit length), when the mesh has them.
+    pub normals: Option<Vec<[f32; 3]>>,
+    /// Triangles, as indices into `positions` (and `normals`).
+    pub indices: Vec<[u32; 3]>,
+    /// Diffuse albedo, linear RGB in [0, 1].
+    pub albedo: [f32; 3],
+    /// True only when the mesh is known to be closed and consistently oriented (outward
+    /// normals by the right-hand rule). Back-face culling in the buffer is applied to
+    /// closed meshes only: on open geometry it would change the answer.
+    pub closed: bool,
+}
+
+impl Mesh {
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// The three vertices of triangle `i`.
+    pub fn triangle(&self, i: usize) -> [[f32; 3]; 3] {
+        let [a, b, c] = self.indices[i];
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
+    }
+}
+
+/// A pinhole camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Eye position.
+    pub eye: DVec3,
+    /// Point the camera looks at.
+    pub look_at: DVec3,
+    /// Up direction (need not be orthogonal to the view direction).
+    pub up: DVec3,
+    /// Vertical field of view in degrees, in (0, 180).
+    pub fov_deg: f64,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+/// How shadows are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShadowMode {
+    /// No occlusion: every light is fully visible (horizon clip still applies).
+    None,
+    /// N point samples per light, each an Embree occlusion ray.
+    Sampled,
+    /// Exact visible light segments, integrated in closed form.
+    Analytic,
+}
+
+/// Placement of the N sample points on a light (light-model.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sampling {
+    /// One jittered point in each of N equal strata.
+    Stratified,
+    /// The midpoint of each stratum (deterministic).
+    Regular,
+    /// N independent uniform points.
+    Random,
+}
+
+/// Render settings, from the scene's `[render]` table, overridable on the command line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Shadow method.
+    pub shadows: ShadowMode,
+    /// Samples per light for `sampled`.
+    pub samples: u32,
+    /// Sample placement for `sampled`.
+    pub sampling: Sampling,
+    /// Buffer sectors (theta resolution) for `analytic`.
+    pub sectors: u32,
+    /// Buffer bands (phi/psi resolution) for `analytic`.
+    pub bands: u32,
+    /// Primary samples per pixel (a perfect square gives a regular grid of subpixels).
+    pub spp: u32,
+    /// Constant ambient term added to the diffuse shading, linear RGB.
+    pub ambient: [f32; 3],
+    /// Background radiance for rays that miss, linear RGB.
+    pub background: [f32; 3],
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            shadows: ShadowMode::Sampled,
+            samples: 16,
+            sampling: Sampling::Stratified,
+            sectors: 720,
+            bands: 50,
+            spp: 1,
+            ambient: [0.0; 3],
+            background: [0.0; 3],
+        }
+    }
+}
+
+/// A loaded scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The camera.
+    pub camera: Camera,
+    /// The linear lights.
+    pub lights: Vec<LinearLight>,
+    /// The meshes, each with its material.
+    pub meshes: Vec<Mesh>,
+    /// Render settings from the file.
+    pub render: RenderSettings,
+}
+
+impl Scene {
+    /// Total number of triangles over all meshes.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(Mesh::triangle_count).sum()
+    }
+
+    /// Axis-aligned bounds of all vertices and light endpoints, as (min, max).
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for m in &self.meshes {
+            for p in &m.positions {
+                let p = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        for l in &self.lights {
+            lo = lo.min(l.a).min(l.b);
+            hi = hi.max(l.a).max(l.b);
+        }
+        (lo, hi)
+    }
+}
