@@ -11,4 +11,5 @@
 
 pub mod embree;
 pub mod light;
+pub mod rng;
 pub mod scene;

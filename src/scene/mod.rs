@@ -35,6 +35,44 @@ impl Mesh {
         self.indices.len()
     }
 
+    /// True when every edge is shared by exactly two triangles that traverse it in
+    /// opposite directions: a closed, consistently oriented (2-manifold) surface. Outward
+    /// or inward orientation is told apart by the sign of `signed_volume`.
+    pub fn is_closed_manifold(&self) -> bool {
+        use std::collections::HashMap;
+        if self.indices.is_empty() {
+            return false;
+        }
+        // Directed edge -> count. A closed oriented surface has each directed edge once
+        // and its reverse once.
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.indices.len() * 3);
+        for t in &self.indices {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b {
+                    return false;
+                }
+                *edges.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        edges
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+    }
+
+    /// Signed volume enclosed by the triangles (positive for outward orientation of a
+    /// closed mesh), in f64.
+    pub fn signed_volume(&self) -> f64 {
+        let mut v = 0.0;
+        for i in 0..self.indices.len() {
+            let [a, b, c] = self
+                .triangle(i)
+                .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            v += a.dot(b.cross(c));
+        }
+        v / 6.0
+    }
+
     /// The three vertices of triangle `i`.
     pub fn triangle(&self, i: usize) -> [[f32; 3]; 3] {
         let [a, b, c] = self.indices[i];
