@@ -116,3 +116,367 @@ impl LinearLight {
         self.a + s * (self.b - self.a)
     }
 }
+
+/// A receiver point seen from one light: everything the closed forms need, computed once.
+///
+/// Coordinates along the light are `sigma`, the signed world distance from the foot of the
+/// perpendicular dropped from the receiver onto the light's line (light-model.md's `s`).
+/// `g(sigma) = n . (p(sigma) - x) = a_n + sigma * b_n` is the cosine numerator; the horizon
+/// clip keeps `g > 0`.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel {
+    /// Distance from the receiver to the light's line, h >= 0.
+    pub h: f64,
+    /// n . w_perp (w_perp = foot - x).
+    pub a_n: f64,
+    /// n . u.
+    pub b_n: f64,
+    /// -(x - centre) . u: sigma of the light's centre.
+    sigma_c: f64,
+    /// Light length L.
+    len: f64,
+    emission: Emission,
+}
+
+impl Kernel {
+    /// The kernel of `light` at receiver `x` with unit normal `n`.
+    pub fn new(light: &LinearLight, x: DVec3, n: DVec3) -> Kernel {
+        let u = light.axis();
+        // Relative to the centre, so that a scene far from the origin keeps its digits.
+        let xc = x - light.center();
+        let along = xc.dot(u);
+        let w_perp = along * u - xc;
+        Kernel {
+            h: w_perp.length(),
+            a_n: n.dot(w_perp),
+            b_n: n.dot(u),
+            sigma_c: -along,
+            len: light.length(),
+            emission: light.emission,
+        }
+    }
+
+    /// sigma of light parameter `s` in [0, 1].
+    #[inline]
+    pub fn sigma(&self, s: f64) -> f64 {
+        (s - 0.5) * self.len + self.sigma_c
+    }
+
+    /// The part of the light parameter interval `[s0, s1]` above the receiver's tangent
+    /// plane (g > 0), as a sigma interval with the endpoint values of g; None when empty.
+    ///
+    /// The cut is placed in sigma, at -a_n / b_n, and g is set to exactly 0 there: in the
+    /// light parameter it would carry an absolute error of one ulp of L, which near the
+    /// foot of a receiver at h << L is a large relative error.
+    pub fn clip_horizon(&self, s0: f64, s1: f64) -> Option<[f64; 4]> {
+        if !(s1 > s0) {
+            return None;
+        }
+        let (mut q0, mut q1) = (self.sigma(s0), self.sigma(s1));
+        let g = |q: f64| (self.a_n + self.b_n * q).max(0.0);
+        let (mut g0, mut g1) = (g(q0), g(q1));
+        if self.b_n == 0.0 {
+            if !(self.a_n > 0.0) {
+                return None;
+            }
+        } else {
+            let cut = -self.a_n / self.b_n;
+            if self.b_n > 0.0 && cut > q0 {
+                q0 = cut;
+                g0 = 0.0;
+            } else if self.b_n < 0.0 && cut < q1 {
+                q1 = cut;
+                g1 = 0.0;
+            }
+        }
+        (q1 > q0).then_some([q0, q1, g0, g1])
+    }
+
+    /// The integral of `f(alpha) g / d^3 dt` over the sigma interval `[q0, q1]` on which g
+    /// is linear and non-negative with endpoint values `g0`, `g1` (as clip_horizon gives
+    /// them): `E = I0 * integral`.
+    pub fn integral_sigma(&self, q0: f64, q1: f64, g0: f64, g1: f64) -> f64 {
+        if !(q1 > q0) {
+            return 0.0;
+        }
+        let half = |lo: f64, hi: f64, g_lo: f64, g_hi: f64| match self.emission {
+            Emission::Isotropic => isotropic_half(self.h, lo, hi, g_lo, g_hi),
+            Emission::Tube => tube_half(self.h, lo, hi, g_lo, g_hi),
+        };
+        // Split at the foot so that each piece has limits of one sign: the closed forms are
+        // then free of cancellation (see isotropic_half / tube_half). Negative pieces are
+        // mirrored, sigma -> -sigma, which leaves r and the endpoint values of g unchanged.
+        if q0 >= 0.0 {
+            half(q0, q1, g0, g1)
+        } else if q1 <= 0.0 {
+            half(-q1, -q0, g1, g0)
+        } else {
+            // g at the foot is a_n by definition (interpolating the endpoint values would
+            // cancel when one endpoint is near the foot).
+            let g_foot = self.a_n.max(0.0);
+            half(0.0, -q0, g_foot, g0) + half(0.0, q1, g_foot, g1)
+        }
+    }
+
+    /// The integral over the light parameter interval `[s0, s1]`, horizon clip included.
+    pub fn integral(&self, s0: f64, s1: f64) -> f64 {
+        self.clip_horizon(s0, s1)
+            .map_or(0.0, |[q0, q1, g0, g1]| self.integral_sigma(q0, q1, g0, g1))
+    }
+
+    /// Irradiance integral over a set of visible intervals of the light parameter, after
+    /// the horizon clip; multiply by I0 for E(x).
+    pub fn integral_over(&self, visible: &[[f64; 2]]) -> f64 {
+        visible.iter().map(|iv| self.integral(iv[0], iv[1])).sum()
+    }
+}
+
+/// Isotropic integral of g(s)/r(s)^3 over [lo, hi], 0 <= lo <= hi, g linear with the given
+/// endpoint values (both >= 0), r = sqrt(h^2 + s^2).
+///
+/// Writing g as the linear interpolation of its endpoint values turns the integral into
+/// `(hi - lo) / D * (g_lo / r_lo + g_hi / r_hi)` with `D = r_lo r_hi + lo hi + h^2`: every
+/// term is non-negative, so nothing cancels, for any h >= 0 (derivation in the README's
+/// light-model section). h = 0 with lo = 0 is a receiver on the light itself, whose
+/// integral diverges: by the project's convention it contributes 0.
+pub fn isotropic_half(h: f64, lo: f64, hi: f64, g_lo: f64, g_hi: f64) -> f64 {
+    let r_lo = h.hypot(lo);
+    let r_hi = h.hypot(hi);
+    if r_lo == 0.0 {
+        return 0.0;
+    }
+    let d = r_lo * r_hi + lo * hi + h * h;
+    (hi - lo) / d * (g_lo / r_lo + g_hi / r_hi)
+}
+
+/// (x - atan x) / x^3 for x >= 0: 1/3 at 0, decreasing; a series below 0.5, where the
+/// direct form loses digits to cancellation.
+fn x_minus_atan_over_x3(x: f64) -> f64 {
+    if x < 0.5 {
+        // sum_{k>=1} (-1)^(k+1) x^(2k-2) / (2k+1); terms fall by x^2 <= 1/4, so 26 terms
+        // bring the remainder below 4^-26 ~ 2e-16 of the first.
+        let y = x * x;
+        let coef = |k: i32| (if k % 2 == 1 { 1.0 } else { -1.0 }) / ((2 * k + 1) as f64);
+        let mut sum = coef(26);
+        for k in (1..26).rev() {
+            sum = coef(k) + y * sum;
+        }
+        sum
+    } else {
+        (x - x.atan()) / (x * x * x)
+    }
+}
+
+/// Tube integral of h g(s)/r(s)^4 over [lo, hi], 0 <= lo <= hi, g linear with the given
+/// endpoint values (both >= 0).
+///
+/// With g = g_lo (hi - s)/D + g_hi (s - lo)/D (D = hi - lo) the integral is
+/// `h (g_lo K_lo + g_hi K_hi)` with K the integrals of (hi - s)/(D r^4) and (s - lo)/(D r^4),
+/// both positive. Far from the foot (lo > h) the textbook antiderivative
+/// `s/(2h^2 r^2) + atan(s/h)/(2h^3)` cancels to 1/h^3 of its size; there K is written
+/// through c = h^2 + lo hi, x = h D / c < 1 and T = (x - atan x)/x^3 (a series), giving
+///   K_lo = D/2 [1/(c r_lo^2) - hi D T / c^3],  K_hi = D/2 [1/(c r_hi^2) + lo D T / c^3],
+/// where the subtraction in K_lo removes at most 2/3 of the first term. Near the foot
+/// (lo <= h) the textbook form has no large cancellation and is used as it is.
+pub fn tube_half(h: f64, lo: f64, hi: f64, g_lo: f64, g_hi: f64) -> f64 {
+    let span = hi - lo;
+    if h == 0.0 || !(span > 0.0) {
+        // sin(alpha) = 0 on the light's line: a tube emits nothing along its axis.
+        return 0.0;
+    }
+    let r2_lo = h * h + lo * lo;
+    let r2_hi = h * h + hi * hi;
+    let (k_lo, k_hi) = if lo > h {
+        let c = h * h + lo * hi;
+        let x = h * span / c;
+        let t = x_minus_atan_over_x3(x);
+        let c3 = c * c * c;
+        (
+            0.5 * span * (1.0 / (c * r2_lo) - hi * span * t / c3),
+            0.5 * span * (1.0 / (c * r2_hi) + lo * span * t / c3),
+        )
+    } else {
+        // Integrals of 1/r^4 and s/r^4 over [lo, hi]; the atan difference of same-sign
+        // limits is taken as one atan.
+        let datan = (h * span / (h * h + lo * hi)).atan();
+        let p = (datan + h * span * (h * h - lo * hi) / (r2_lo * r2_hi)) / (2.0 * h * h * h);
+        let q = span * (lo + hi) / (2.0 * r2_lo * r2_hi);
+        ((hi * p - q) / span, (q - lo * p) / span)
+    };
+    h * (g_lo * k_lo.max(0.0) + g_hi * k_hi.max(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n, f64).
+    fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            let mut dp = 0.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() < 1e-16 {
+                    break;
+                }
+            }
+            out.push((x, 2.0 / ((1.0 - x * x) * dp * dp)));
+        }
+        out
+    }
+
+    /// Quadrature of f over [lo, hi] (0 <= lo), on panels that grow geometrically away from
+    /// the foot at 0 so that the 1/r^k peak of width h is resolved at every h.
+    fn quad(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
+        let gl = gauss_legendre(24);
+        let mut edges = vec![lo];
+        let mut e = lo.max(h * 0.25).max(1e-300).min(hi);
+        if e > lo {
+            edges.push(e);
+        }
+        while e < hi {
+            e = (e * 1.5).min(hi);
+            edges.push(e);
+        }
+        let mut sum = 0.0;
+        for w in edges.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (m, r) = (0.5 * (a + b), 0.5 * (b - a));
+            for &(x, wt) in &gl {
+                sum += wt * r * f(m + r * x);
+            }
+        }
+        sum
+    }
+
+    /// The integrand of light-model.md evaluated from its definition in sigma.
+    fn reference(k: &Kernel, q0: f64, q1: f64) -> f64 {
+        let f = |q: f64| {
+            let r2 = k.h * k.h + q * q;
+            let g = (k.a_n + k.b_n * q).max(0.0);
+            match k.emission {
+                Emission::Isotropic => g / (r2 * r2.sqrt()),
+                Emission::Tube => k.h * g / (r2 * r2),
+            }
+        };
+        let mirrored = |q: f64| f(-q);
+        if q0 >= 0.0 {
+            quad(&f, q0, q1, k.h)
+        } else if q1 <= 0.0 {
+            quad(&mirrored, -q1, -q0, k.h)
+        } else {
+            quad(&mirrored, 0.0, -q0, k.h) + quad(&f, 0.0, q1, k.h)
+        }
+    }
+
+    fn light(emission: Emission) -> LinearLight {
+        LinearLight::new(
+            DVec3::new(0.0, 0.0, -0.5),
+            DVec3::new(0.0, 0.0, 0.5),
+            [1.0; 3],
+            1.0,
+            emission,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn closed_forms_match_quadrature_over_eighteen_decades() {
+        // Receivers at distance h = L * 10^k from a unit light, beside it (z = 0.2), beyond
+        // an end (z = 0.9, 3), with normals facing the light, tilted, and half-turned away.
+        let normals = [
+            DVec3::new(-1.0, 0.0, 0.0),
+            DVec3::new(-0.6, 0.0, 0.8),
+            DVec3::new(-0.6, 0.0, -0.8),
+            DVec3::new(-0.28, 0.96, 0.0),
+        ];
+        let mut worst: f64 = 0.0;
+        for emission in [Emission::Isotropic, Emission::Tube] {
+            let l = light(emission);
+            for e in -12..=6 {
+                let h = 10f64.powi(e);
+                for z in [0.0, 0.2, 0.49, 0.9, 3.0] {
+                    for n in normals {
+                        let x = DVec3::new(h, 0.0, z);
+                        let k = Kernel::new(&l, x, n);
+                        let Some([q0, q1, g0, g1]) = k.clip_horizon(0.0, 1.0) else {
+                            continue;
+                        };
+                        let got = k.integral_sigma(q0, q1, g0, g1);
+                        let want = reference(&k, q0, q1);
+                        assert!(
+                            got.is_finite() && got >= 0.0,
+                            "{emission:?} h={h} z={z} n={n}"
+                        );
+                        // The quadrature resolves its panels to ~1e-15; the closed forms are
+                        // cancellation-free, so the two agree to a few hundred ulps. 1e-11
+                        // leaves room for the horizon cut's rounding.
+                        let rel = (got - want).abs() / want.abs().max(1e-300);
+                        worst = worst.max(rel);
+                        assert!(
+                            rel < 1e-11,
+                            "{emission:?} h={h} z={z} n={n}: closed {got:e} quadrature {want:e} rel {rel:e}"
+                        );
+                    }
+                }
+            }
+        }
+        eprintln!("worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn sub_intervals_add_up() {
+        for emission in [Emission::Isotropic, Emission::Tube] {
+            let l = light(emission);
+            let k = Kernel::new(&l, DVec3::new(1e-3, 0.0, 0.1), DVec3::new(-0.6, 0.0, 0.8));
+            let whole = k.integral(0.0, 1.0);
+            let parts = k.integral_over(&[[0.0, 0.3], [0.3, 0.6], [0.6, 0.61], [0.61, 1.0]]);
+            assert!((whole - parts).abs() <= 1e-12 * whole, "{whole} {parts}");
+        }
+    }
+
+    #[test]
+    fn end_on_and_on_light_are_finite() {
+        for emission in [Emission::Isotropic, Emission::Tube] {
+            let l = light(emission);
+            // h = 0 exactly beyond the end, facing the light.
+            let k = Kernel::new(&l, DVec3::new(0.0, 0.0, 1.5), DVec3::new(0.0, 0.0, -1.0));
+            let e = k.integral_over(&[[0.0, 1.0]]);
+            match emission {
+                // integral of 1/s^2 from 1 to 2 = 1/2.
+                Emission::Isotropic => assert!((e - 0.5).abs() < 1e-15, "{e}"),
+                // a tube emits nothing along its axis.
+                Emission::Tube => assert_eq!(e, 0.0),
+            }
+            // On the light: the documented convention is 0.
+            let k = Kernel::new(&l, DVec3::new(0.0, 0.0, 0.25), DVec3::new(1.0, 0.0, 0.0));
+            assert!(k.integral_over(&[[0.0, 1.0]]).is_finite());
+            // Light lying in the tangent plane: g = 0 everywhere, irradiance 0.
+            let k = Kernel::new(&l, DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0));
+            assert_eq!(k.integral_over(&[[0.0, 1.0]]), 0.0);
+        }
+    }
+
+    #[test]
+    fn zero_length_and_non_finite_lights_are_rejected() {
+        let p = DVec3::new(1.0, 2.0, 3.0);
+        let e = Emission::Isotropic;
+        assert!(matches!(
+            LinearLight::new(p, p, [1.0; 3], 1.0, e),
+            Err(LightError::ZeroLength { .. })
+        ));
+        assert!(LinearLight::new(p, DVec3::new(f64::NAN, 0.0, 0.0), [1.0; 3], 1.0, e).is_err());
+        assert!(LinearLight::new(p, DVec3::ZERO, [1.0; 3], f64::INFINITY, e).is_err());
+        assert!(LinearLight::new(p, DVec3::ZERO, [1.0; 3], -1.0, e).is_err());
+    }
+}
