@@ -12,4 +12,5 @@
 pub mod embree;
 pub mod light;
 pub mod rng;
+pub mod rob;
 pub mod scene;

@@ -1,0 +1,101 @@
+//! The brute-force reference: the light clipper of clip.rs against every triangle of the
+//! scene, with no buffer and no culling. It is the oracle of the buffer's tests and the
+//! "no acceleration" row of the comparisons.
+
+use glam::DVec3;
+
+use super::buffer::{to_light_parameter, visible_on_axis, QueryCounters};
+use super::clip::{subtract, LightPlane};
+use super::frame::LightFrame;
+use super::occluders::Occluders;
+use super::pieces::{axis_contact, AxisContact};
+use crate::light::LinearLight;
+
+/// Every occluder of one light, in its frame.
+#[derive(Debug)]
+pub struct Brute {
+    frame: LightFrame,
+    tris: Vec<[DVec3; 3]>,
+    axis_hits: Vec<f64>,
+}
+
+impl Brute {
+    /// Prepares the triangles of `occ` for `light` (edge-on ones dropped: they cast no
+    /// shadow by the convention of pieces.rs).
+    pub fn new(light: &LinearLight, occ: &Occluders) -> Brute {
+        let frame = LightFrame::new(light);
+        let (all, _, _) = occ.in_frame(&frame, light, None);
+        let mut tris = Vec::with_capacity(all.len());
+        let mut axis_hits = Vec::new();
+        for t in all {
+            match axis_contact(&t) {
+                AxisContact::EdgeOn => continue,
+                AxisContact::At(z) => axis_hits.push(z),
+                AxisContact::None => {}
+            }
+            tris.push(t);
+        }
+        Brute {
+            frame,
+            tris,
+            axis_hits,
+        }
+    }
+
+    /// Visible intervals of the light parameter s in [0, 1] from world point `x` (see
+    /// `Rob::visible`). `tested` counts every triangle, `passed` those the light plane
+    /// crosses.
+    pub fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryCounters) {
+        let p = self.frame.to_frame(x);
+        c.receivers += 1;
+        match LightPlane::of(p) {
+            None => visible_on_axis(p.z, self.axis_hits.iter().copied(), out),
+            Some(lp) => {
+                out.clear();
+                out.push([-1.0, 1.0]);
+                for t in &self.tris {
+                    c.tested += 1;
+                    let Some([lo, hi]) = clip_triangle(&lp, t) else {
+                        continue;
+                    };
+                    c.passed += 1;
+                    if subtract(out, lo, hi) > 0.0 {
+                        c.hid += 1;
+                        if out.is_empty() {
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        to_light_parameter(out);
+    }
+}
+
+/// The light interval (frame z) that triangle `t` hides from the receiver of `lp`: the
+/// triangle's section by the plane through the axis and P, clipped and projected.
+#[inline]
+pub fn clip_triangle(lp: &LightPlane, t: &[DVec3; 3]) -> Option<[f64; 2]> {
+    let d = [lp.delta(t[0]), lp.delta(t[1]), lp.delta(t[2])];
+    if (d[0] > 0.0 && d[1] > 0.0 && d[2] > 0.0) || (d[0] < 0.0 && d[1] < 0.0 && d[2] < 0.0) {
+        return None;
+    }
+    let mut pts = [[0.0f64; 2]; 3];
+    let mut k = 0;
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if d[i] == 0.0 {
+            pts[k] = lp.in_plane(t[i]);
+            k += 1;
+        } else if (d[i] < 0.0 && d[j] > 0.0) || (d[i] > 0.0 && d[j] < 0.0) {
+            if k < 3 {
+                pts[k] = lp.in_plane(lp.edge_point(t[i], t[j]));
+                k += 1;
+            }
+        }
+    }
+    if k < 2 {
+        return None;
+    }
+    lp.hidden(pts[0], pts[1])
+}

@@ -1,0 +1,207 @@
+//! Light clipping (seed sections 3.1 and 3.3.5): the part of the light that one occluding
+//! segment hides from a receiver, and the set of visible light intervals.
+//!
+//! Everything is in the light's frame (frame.rs): light from z = -1 to z = +1 on the axis.
+//! A receiver P at (r_P, theta_P, z_P) sees the light through its light triangle (P and the
+//! two light ends), which lies in the half-plane theta = theta_P. An occluder meets that
+//! half-plane in a segment; the segment's part inside the light triangle, projected from P
+//! onto the axis, is the hidden part of the light. In-plane coordinates are
+//! `(rho, z)`: rho the signed distance from the axis towards P's side.
+
+use glam::DVec3;
+
+/// The plane of a receiver's light triangle.
+#[derive(Clone, Copy, Debug)]
+pub struct LightPlane {
+    /// Unit radial direction towards P (frame x, y).
+    pub ex: f64,
+    /// See `ex`.
+    pub ey: f64,
+    /// Receiver distance from the axis, > 0.
+    pub r_p: f64,
+    /// Receiver height.
+    pub z_p: f64,
+}
+
+impl LightPlane {
+    /// The light plane of frame point `p`; None on the axis (r = 0), where the plane is
+    /// undefined.
+    #[inline]
+    pub fn of(p: DVec3) -> Option<LightPlane> {
+        let r_p = p.x.hypot(p.y);
+        (r_p > 0.0).then(|| LightPlane {
+            ex: p.x / r_p,
+            ey: p.y / r_p,
+            r_p,
+            z_p: p.z,
+        })
+    }
+
+    /// Signed distance of a frame point from the plane containing the axis and P.
+    #[inline]
+    pub fn delta(&self, x: DVec3) -> f64 {
+        x.y * self.ex - x.x * self.ey
+    }
+
+    /// (rho, z) of a frame point (projected into the plane).
+    #[inline]
+    pub fn in_plane(&self, x: DVec3) -> [f64; 2] {
+        [x.x * self.ex + x.y * self.ey, x.z]
+    }
+
+    /// Where the edge a-b meets the plane, clamped to the edge. An edge lying in the plane,
+    /// or a degenerate edge (a point on the axis), gives `a`.
+    #[inline]
+    pub fn edge_point(&self, a: DVec3, b: DVec3) -> DVec3 {
+        let (da, db) = (self.delta(a), self.delta(b));
+        let den = da - db;
+        if den == 0.0 {
+            return a;
+        }
+        let t = (da / den).clamp(0.0, 1.0);
+        a + t * (b - a)
+    }
+
+    /// The light-parameter interval [z_lo, z_hi] (frame z, within [-1, 1]) hidden by the
+    /// in-plane segment q0-q1, or None when it hides nothing of positive length.
+    ///
+    /// The segment is clipped (Liang-Barsky) to the closed light triangle: rho >= 0,
+    /// `f_lo = (z - z_P) r_P + (1 + z_P)(r_P - rho) >= 0` (projection at or above -1) and
+    /// `f_hi = (1 - z_P)(r_P - rho) - (z - z_P) r_P >= 0` (at or below +1); f_lo + f_hi =
+    /// 2 (r_P - rho), so the two also bound rho <= r_P. The clipped ends project from P to
+    /// `z* = z_P + (z - z_P) r_P / (r_P - rho)`, monotone along a segment that does not
+    /// pass through P. An end at P itself (r_P - rho <= 0) means the segment lies on a line
+    /// through P, whose image is one point: nothing hidden.
+    #[inline]
+    pub fn hidden(&self, q0: [f64; 2], q1: [f64; 2]) -> Option<[f64; 2]> {
+        let (r_p, z_p) = (self.r_p, self.z_p);
+        let f = |q: [f64; 2]| -> [f64; 3] {
+            let w = r_p - q[0];
+            let dz = (q[1] - z_p) * r_p;
+            [q[0], dz + (1.0 + z_p) * w, (1.0 - z_p) * w - dz]
+        };
+        let (f0, f1) = (f(q0), f(q1));
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for k in 0..3 {
+            let (a, b) = (f0[k], f1[k]);
+            if a < 0.0 && b < 0.0 {
+                return None;
+            }
+            if a < 0.0 {
+                t0 = t0.max(a / (a - b));
+            } else if b < 0.0 {
+                t1 = t1.min(a / (a - b));
+            }
+        }
+        if !(t1 > t0) {
+            return None;
+        }
+        let at = |t: f64| [q0[0] + t * (q1[0] - q0[0]), q0[1] + t * (q1[1] - q0[1])];
+        let (c0, c1) = (at(t0), at(t1));
+        let (w0, w1) = (r_p - c0[0], r_p - c1[0]);
+        if !(w0 > 0.0 && w1 > 0.0) {
+            return None;
+        }
+        let z0 = (z_p + (c0[1] - z_p) * (r_p / w0)).clamp(-1.0, 1.0);
+        let z1 = (z_p + (c1[1] - z_p) * (r_p / w1)).clamp(-1.0, 1.0);
+        let (lo, hi) = if z0 <= z1 { (z0, z1) } else { (z1, z0) };
+        (hi > lo).then_some([lo, hi])
+    }
+}
+
+/// Visible intervals shorter than this (in frame z, the light being 2 long) are dropped.
+///
+/// Two triangles that share an edge project that edge twice, from two computations that
+/// differ by a few ulps; the gap between them is a rounding artefact, not a view of the
+/// light, and left in place it would defeat the early exit "light completely hidden".
+/// 1e-13 is ~450 ulps of 1.0 and 5e-14 of the light's length: far below any real gap the
+/// tests can resolve (they compare intervals to 1e-9).
+pub const SLIVER: f64 = 1e-13;
+
+/// Removes [lo, hi] from a sorted list of disjoint visible intervals; returns the measure
+/// removed (0 when the hidden interval missed every visible one).
+#[inline]
+pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
+    // Fast path: nothing overlaps.
+    let first = visible.partition_point(|iv| iv[1] <= lo);
+    if first == visible.len() || visible[first][0] >= hi {
+        return 0.0;
+    }
+    let mut removed = 0.0;
+    let mut i = first;
+    while i < visible.len() && visible[i][0] < hi {
+        let [a, b] = visible[i];
+        removed += b.min(hi) - a.max(lo);
+        let left = [a, lo];
+        let right = [hi, b];
+        let keep_left = left[1] - left[0] >= SLIVER;
+        let keep_right = right[1] - right[0] >= SLIVER;
+        match (keep_left, keep_right) {
+            (true, true) => {
+                visible[i] = left;
+                visible.insert(i + 1, right);
+                i += 2;
+            }
+            (true, false) => {
+                visible[i] = left;
+                i += 1;
+            }
+            (false, true) => {
+                visible[i] = right;
+                i += 1;
+            }
+            (false, false) => {
+                visible.remove(i);
+            }
+        }
+    }
+    removed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subtract_cases() {
+        let mut v = vec![[-1.0, 1.0]];
+        assert_eq!(subtract(&mut v, 2.0, 3.0), 0.0);
+        assert!((subtract(&mut v, -0.5, 0.5) - 1.0).abs() < 1e-15);
+        assert_eq!(v, vec![[-1.0, -0.5], [0.5, 1.0]]);
+        subtract(&mut v, -2.0, -0.75);
+        assert_eq!(v, vec![[-0.75, -0.5], [0.5, 1.0]]);
+        subtract(&mut v, -0.6, 0.9);
+        assert_eq!(v, vec![[-0.75, -0.6], [0.9, 1.0]]);
+        subtract(&mut v, -1.0, 1.0);
+        assert!(v.is_empty());
+    }
+
+    #[test]
+    fn slivers_between_adjacent_occluders_close() {
+        let mut v = vec![[-1.0, 1.0]];
+        subtract(&mut v, -1.0, 0.2);
+        subtract(&mut v, 0.2 + 1e-15, 1.0);
+        assert!(v.is_empty(), "{v:?}");
+    }
+
+    #[test]
+    fn hidden_by_a_segment_parallel_to_the_light() {
+        // P at r = 2, z = 0; a segment at rho = 1 from z = -0.25 to 0.25 projects from P to
+        // z = -0.5 .. 0.5 (scale factor r_P / (r_P - rho) = 2).
+        let lp = LightPlane::of(DVec3::new(2.0, 0.0, 0.0)).unwrap();
+        let h = lp.hidden([1.0, -0.25], [1.0, 0.25]).unwrap();
+        assert!(
+            (h[0] + 0.5).abs() < 1e-15 && (h[1] - 0.5).abs() < 1e-15,
+            "{h:?}"
+        );
+        // Behind the light (rho < 0): hides nothing.
+        assert!(lp.hidden([-0.5, -0.25], [-0.5, 0.25]).is_none());
+        // Behind the receiver (rho > r_P): nothing.
+        assert!(lp.hidden([3.0, -0.25], [3.0, 0.25]).is_none());
+        // A long segment crossing the whole triangle hides everything.
+        let h = lp.hidden([1.0, -5.0], [1.0, 5.0]).unwrap();
+        assert_eq!(h, [-1.0, 1.0]);
+        // A segment through P along a line hides a point only.
+        assert!(lp.hidden([2.0, 0.0], [1.0, 0.3]).is_none());
+    }
+}

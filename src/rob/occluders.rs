@@ -1,0 +1,170 @@
+//! The occluders as the analytic side sees them: every scene triangle, converted exactly
+//! from the f32 that Embree holds to f64, in one light's frame, with the back-face culling
+//! decision of the cylindrical scan-conversion (seed Fig. 3.9, first step).
+
+use glam::DVec3;
+
+use super::frame::LightFrame;
+use crate::light::LinearLight;
+use crate::scene::{Mesh, Scene};
+
+/// Scene triangles in world space (f64, exact copies of the f32 vertices) with, per mesh,
+/// whether it is a closed oriented surface and which way it faces.
+#[derive(Clone, Debug, Default)]
+pub struct Occluders {
+    /// Triangles, world space.
+    pub tris: Vec<[DVec3; 3]>,
+    /// Mesh index of each triangle.
+    pub mesh_of: Vec<u32>,
+    /// Per mesh: Some(outward) when closed and consistently oriented (outward = positive
+    /// signed volume); None for open geometry.
+    pub orientation: Vec<Option<bool>>,
+}
+
+fn to_d(p: [f32; 3]) -> DVec3 {
+    DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+impl Occluders {
+    /// All triangles of the scene's meshes.
+    pub fn from_scene(scene: &Scene) -> Self {
+        Self::from_meshes(&scene.meshes)
+    }
+
+    /// All triangles of `meshes`.
+    pub fn from_meshes(meshes: &[Mesh]) -> Self {
+        let mut o = Occluders::default();
+        for (mi, m) in meshes.iter().enumerate() {
+            o.orientation
+                .push(m.closed.then(|| m.signed_volume() > 0.0));
+            for i in 0..m.triangle_count() {
+                o.tris.push(m.triangle(i).map(to_d));
+                o.mesh_of.push(mi as u32);
+            }
+        }
+        o
+    }
+
+    /// Loose triangles (no mesh is closed).
+    pub fn from_triangles(tris: Vec<[DVec3; 3]>) -> Self {
+        let n = tris.len();
+        Occluders {
+            tris,
+            mesh_of: vec![0; n],
+            orientation: vec![None],
+        }
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// True when there are no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// Per mesh, whether back-face culling is valid for `light`: the mesh is closed and
+    /// oriented, the light segment crosses none of its triangles, and the light and every
+    /// point of `outside` (the eye, for a render) are outside the solid. Then a light ray
+    /// that enters the solid crosses a face whose front side sees some light point, and so
+    /// sees at least one light end: faces that see neither end never shadow a receiver
+    /// outside the solid.
+    pub fn cullable(&self, light: &LinearLight, outside: &[DVec3]) -> Vec<bool> {
+        let mut ok: Vec<bool> = self.orientation.iter().map(Option::is_some).collect();
+        let mut winding = vec![0.0f64; ok.len() * (1 + outside.len())];
+        let mid = light.center();
+        let k = 1 + outside.len();
+        for (t, &m) in self.tris.iter().zip(&self.mesh_of) {
+            let m = m as usize;
+            if !ok[m] {
+                continue;
+            }
+            if segment_hits_triangle(light.a, light.b, t) {
+                ok[m] = false;
+                continue;
+            }
+            winding[m * k] += solid_angle(t, mid);
+            for (j, &p) in outside.iter().enumerate() {
+                winding[m * k + 1 + j] += solid_angle(t, p);
+            }
+        }
+        for (m, ok) in ok.iter_mut().enumerate() {
+            // Generalised winding number: ~0 outside a closed surface, ~+-1 inside.
+            if *ok
+                && winding[m * k..(m + 1) * k]
+                    .iter()
+                    .any(|w| (w / (4.0 * std::f64::consts::PI)).abs() > 0.5)
+            {
+                *ok = false;
+            }
+        }
+        ok
+    }
+
+    /// The triangles in `frame`, with those that back-face culling removes for `light`
+    /// left out when `cull` says so for their mesh; returns (frame triangles, source
+    /// index of each, number culled).
+    pub fn in_frame(
+        &self,
+        frame: &LightFrame,
+        light: &LinearLight,
+        cull: Option<&[bool]>,
+    ) -> (Vec<[DVec3; 3]>, Vec<u32>, usize) {
+        let mut out = Vec::with_capacity(self.tris.len());
+        let mut idx = Vec::with_capacity(self.tris.len());
+        let mut culled = 0;
+        for (i, (t, &m)) in self.tris.iter().zip(&self.mesh_of).enumerate() {
+            if let (Some(c), Some(outward)) = (cull, self.orientation[m as usize]) {
+                if c[m as usize] {
+                    let n = (t[1] - t[0]).cross(t[2] - t[0]);
+                    let n = if outward { n } else { -n };
+                    // Front side invisible from both ends (on the plane counts as invisible:
+                    // such a face is edge-on to that end).
+                    if n.dot(light.a - t[0]) <= 0.0 && n.dot(light.b - t[0]) <= 0.0 {
+                        culled += 1;
+                        continue;
+                    }
+                }
+            }
+            out.push(t.map(|p| frame.to_frame(p)));
+            idx.push(i as u32);
+        }
+        (out, idx, culled)
+    }
+}
+
+/// Solid angle of triangle t seen from p (Van Oosterom and Strackee 1983), signed by
+/// orientation.
+fn solid_angle(t: &[DVec3; 3], p: DVec3) -> f64 {
+    let (a, b, c) = (t[0] - p, t[1] - p, t[2] - p);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let num = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * num.atan2(den)
+}
+
+/// Whether the closed segment p-q meets triangle t (Moller-Trumbore in f64).
+fn segment_hits_triangle(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool {
+    let d = q - p;
+    let e1 = t[1] - t[0];
+    let e2 = t[2] - t[0];
+    let h = d.cross(e2);
+    let det = e1.dot(h);
+    if det == 0.0 {
+        return false;
+    }
+    let s = p - t[0];
+    let u = s.dot(h) / det;
+    if !(0.0..=1.0).contains(&u) {
+        return false;
+    }
+    let qv = s.cross(e1);
+    let v = d.dot(qv) / det;
+    if v < 0.0 || u + v > 1.0 {
+        return false;
+    }
+    let tt = e2.dot(qv) / det;
+    (0.0..=1.0).contains(&tt)
+}

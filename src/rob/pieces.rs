@@ -1,0 +1,333 @@
+//! Preconversion of polygons into trapezia (seed section 3.3.3) and their bounds.
+//!
+//! Frame: the light's (frame.rs). A triangle is cut by the half-planes through the axis
+//! and each of its vertices, so that between two consecutive vertex angles exactly two
+//! edges bound each piece: the light plane at any theta inside meets the piece in one
+//! segment between those two edges. The seed does not handle triangles that the light's
+//! line passes through; here they are first fanned into sub-triangles around the point O
+//! where the line meets them, each with O as a vertex on the axis (its "edge" is the single
+//! point O), so that every piece spans less than pi in theta.
+//!
+//! Convention for triangles in a plane that contains the axis (edge-on to the light): they
+//! have zero width in theta and cast no shadow. This agrees with Embree, whose watertight
+//! test misses a ray lying in a triangle's plane, and differs from the exact answer only on
+//! the half-plane of receivers at that one theta (a set of measure zero).
+
+use glam::DVec3;
+use std::f64::consts::{PI, TAU};
+
+use super::clip::LightPlane;
+use super::frame::{phi_of, theta_of};
+
+/// A trapezium (or triangle): the part of an occluder between two half-planes through the
+/// axis, bounded by one pair of edges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Piece {
+    /// First bounding edge (a degenerate edge, a == b, is a point on the axis).
+    pub e1: [DVec3; 2],
+    /// Second bounding edge.
+    pub e2: [DVec3; 2],
+    /// theta range [lo, hi] within [0, 2 pi], hi - lo < pi.
+    pub theta: [f64; 2],
+    /// Index of the source triangle.
+    pub tri: u32,
+}
+
+/// How a triangle meets the light's axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxisContact {
+    /// Its plane contains the axis: edge-on, no shadow by convention.
+    EdgeOn,
+    /// The axis line meets it at height z (pierced, through an edge, or at a vertex).
+    At(f64),
+    /// The axis line misses it.
+    None,
+}
+
+#[inline]
+fn cross2(a: DVec3, b: DVec3) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// How triangle `t` (frame coordinates) meets the axis line.
+pub fn axis_contact(t: &[DVec3; 3]) -> AxisContact {
+    classify(t).0
+}
+
+/// The axis contact, and the point O on the axis with the kind of contact:
+/// (contact, Some((O, k, inside))) where inside = strictly inside (k unused) or on edge k
+/// (from vertex k to k+1), or vertex k when O equals it.
+fn classify(t: &[DVec3; 3]) -> (AxisContact, Option<(DVec3, usize, Contact)>) {
+    let o = [cross2(t[0], t[1]), cross2(t[1], t[2]), cross2(t[2], t[0])];
+    if o.iter().all(|&v| v == 0.0) {
+        return (AxisContact::EdgeOn, None);
+    }
+    for (k, v) in t.iter().enumerate() {
+        if v.x == 0.0 && v.y == 0.0 {
+            return (AxisContact::At(v.z), Some((*v, k, Contact::Vertex)));
+        }
+    }
+    let area2 = o[0] + o[1] + o[2];
+    if (o[0] > 0.0 && o[1] > 0.0 && o[2] > 0.0) || (o[0] < 0.0 && o[1] < 0.0 && o[2] < 0.0) {
+        // Barycentric coordinates of the origin in the projection: lambda_i = o_(i+1)/area2.
+        let l = [o[1] / area2, o[2] / area2, o[0] / area2];
+        let z = l[0] * t[0].z + l[1] * t[1].z + l[2] * t[2].z;
+        let p = DVec3::new(0.0, 0.0, z);
+        return (AxisContact::At(z), Some((p, 0, Contact::Inside)));
+    }
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        // Origin on the projected edge k, strictly between its ends, and the other two
+        // orientations agreeing (so the origin is on the triangle's boundary).
+        let others = [o[(k + 1) % 3], o[(k + 2) % 3]];
+        let same = (others[0] >= 0.0 && others[1] >= 0.0) || (others[0] <= 0.0 && others[1] <= 0.0);
+        if o[k] == 0.0 && same && a.x * b.x + a.y * b.y < 0.0 {
+            let d = b - a;
+            let tt = -(a.x * d.x + a.y * d.y) / (d.x * d.x + d.y * d.y);
+            let z = a.z + tt * d.z;
+            return (
+                AxisContact::At(z),
+                Some((DVec3::new(0.0, 0.0, z), k, Contact::Edge)),
+            );
+        }
+    }
+    (AxisContact::None, None)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Contact {
+    Inside,
+    Edge,
+    Vertex,
+}
+
+/// Wraps an angle difference into (-pi, pi].
+#[inline]
+fn wrap(d: f64) -> f64 {
+    if d > PI {
+        d - TAU
+    } else if d <= -PI {
+        d + TAU
+    } else {
+        d
+    }
+}
+
+/// Pushes a piece with unwrapped theta range [lo, hi], split at theta = 0 / 2 pi.
+fn push_piece(out: &mut Vec<Piece>, e1: [DVec3; 2], e2: [DVec3; 2], lo: f64, hi: f64, tri: u32) {
+    if !(hi > lo) {
+        return;
+    }
+    let mut a = lo.rem_euclid(TAU);
+    if a >= TAU {
+        a = 0.0;
+    }
+    let b = a + (hi - lo);
+    if b <= TAU {
+        out.push(Piece {
+            e1,
+            e2,
+            theta: [a, b],
+            tri,
+        });
+    } else {
+        out.push(Piece {
+            e1,
+            e2,
+            theta: [a, TAU],
+            tri,
+        });
+        out.push(Piece {
+            e1,
+            e2,
+            theta: [0.0, b - TAU],
+            tri,
+        });
+    }
+}
+
+/// A triangle with vertex `o` on the axis: one piece between the angles of the others.
+fn fan_piece(out: &mut Vec<Piece>, o: DVec3, v1: DVec3, v2: DVec3, tri: u32) {
+    let (t1, t2) = (theta_of(v1.x, v1.y), theta_of(v2.x, v2.y));
+    if (v1.x == 0.0 && v1.y == 0.0) || (v2.x == 0.0 && v2.y == 0.0) {
+        return;
+    }
+    let d = wrap(t2 - t1);
+    let (lo, hi) = if d >= 0.0 { (t1, t1 + d) } else { (t1 + d, t1) };
+    push_piece(out, [o, o], [v1, v2], lo, hi, tri);
+}
+
+/// Cuts triangle `t` (frame coordinates) into pieces; returns its axis contact.
+pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact {
+    let (contact, point) = classify(t);
+    match (contact, point) {
+        (AxisContact::EdgeOn, _) => {}
+        (_, Some((o, k, kind))) => match kind {
+            Contact::Vertex => fan_piece(out, o, t[(k + 1) % 3], t[(k + 2) % 3], tri),
+            Contact::Inside => {
+                for j in 0..3 {
+                    fan_piece(out, o, t[j], t[(j + 1) % 3], tri);
+                }
+            }
+            Contact::Edge => {
+                fan_piece(out, o, t[(k + 1) % 3], t[(k + 2) % 3], tri);
+                fan_piece(out, o, t[(k + 2) % 3], t[k], tri);
+            }
+        },
+        _ => {
+            let th0 = theta_of(t[0].x, t[0].y);
+            let mut v: [(f64, DVec3); 3] = [
+                (th0, t[0]),
+                (th0 + wrap(theta_of(t[1].x, t[1].y) - th0), t[1]),
+                (th0 + wrap(theta_of(t[2].x, t[2].y) - th0), t[2]),
+            ];
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let [(a0, lo), (a1, mid), (a2, hi)] = v;
+            push_piece(out, [lo, mid], [lo, hi], a0, a1, tri);
+            push_piece(out, [mid, hi], [lo, hi], a1, a2, tri);
+        }
+    }
+    contact
+}
+
+/// Bounds of a piece restricted to theta in [t0, t1]: (r_min, phi_max, psi_max), exact up
+/// to rounding (the caller rounds them outward).
+///
+/// The restricted region is the convex quadrilateral between the two edges and the two
+/// half-planes; it holds no axis point in its interior, so each extremum lies on its
+/// boundary (for phi: the level sets of phi are cones with apex at (0,0,1), and a plane
+/// tangent to such a cone touches it along a whole ray, which reaches the boundary).
+pub fn span_bounds(p: &Piece, t0: f64, t1: f64) -> (f64, f64, f64) {
+    let plane = |t: f64| LightPlane {
+        ex: t.cos(),
+        ey: t.sin(),
+        r_p: 1.0,
+        z_p: 0.0,
+    };
+    let (l0, l1) = (plane(t0), plane(t1));
+    let c = [
+        l0.edge_point(p.e1[0], p.e1[1]),
+        l0.edge_point(p.e2[0], p.e2[1]),
+        l1.edge_point(p.e2[0], p.e2[1]),
+        l1.edge_point(p.e1[0], p.e1[1]),
+    ];
+    let mut r_min = f64::INFINITY;
+    let mut phi_max: f64 = 0.0;
+    let mut psi_max: f64 = 0.0;
+    for k in 0..4 {
+        let (a, b) = (c[k], c[(k + 1) % 4]);
+        r_min = r_min.min(seg_r_min(a, b));
+        phi_max = phi_max.max(seg_phi_max(a, b));
+        psi_max = psi_max.max(seg_phi_max(mirror(a), mirror(b)));
+    }
+    (r_min, phi_max, psi_max)
+}
+
+#[inline]
+fn mirror(p: DVec3) -> DVec3 {
+    DVec3::new(p.x, p.y, -p.z)
+}
+
+/// Distance from the axis of the closest point of segment a-b.
+pub fn seg_r_min(a: DVec3, b: DVec3) -> f64 {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let dd = dx * dx + dy * dy;
+    let t = if dd > 0.0 {
+        (-(a.x * dx + a.y * dy) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a.x + t * dx).hypot(a.y + t * dy)
+}
+
+/// Largest phi on segment a-b: at an end, or where d(cos phi)/dt = 0. With v(t) = a - T +
+/// t (b - a), T = (0,0,1), cos phi = v_z / |v| = (p + q t) / sqrt(c + 2 e t + f t^2), whose
+/// derivative vanishes at the single t = (p e - q c) / (q e - p f).
+pub fn seg_phi_max(a: DVec3, b: DVec3) -> f64 {
+    let phi = |x: DVec3| phi_of(x.x.hypot(x.y), x.z);
+    let mut m = phi(a).max(phi(b));
+    let v0 = a - DVec3::Z;
+    let d = b - a;
+    let (p, q, c, e, f) = (
+        v0.z,
+        d.z,
+        v0.length_squared(),
+        v0.dot(d),
+        d.length_squared(),
+    );
+    let den = q * e - p * f;
+    if den != 0.0 {
+        let t = (p * e - q * c) / den;
+        if t > 0.0 && t < 1.0 {
+            m = m.max(phi(a + t * d));
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn v(x: f64, y: f64, z: f64) -> DVec3 {
+        DVec3::new(x, y, z)
+    }
+
+    #[test]
+    fn seg_phi_max_matches_dense_sampling() {
+        let mut rng = Rng::new(11);
+        for _ in 0..500 {
+            let a = v(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let b = v(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let m = seg_phi_max(a, b);
+            let mut dense: f64 = 0.0;
+            for i in 0..=2000 {
+                let x = a + (i as f64 / 2000.0) * (b - a);
+                dense = dense.max(phi_of(x.x.hypot(x.y), x.z));
+            }
+            // The exact maximum is at least every sample, up to rounding (1e-12).
+            assert!(m >= dense - 1e-12, "{a} {b}: {m} < {dense}");
+            // And dense sampling at 1/2000 of the segment comes within ~1e-3 of it.
+            assert!(m - dense < 5e-3, "{a} {b}: {m} vs {dense}");
+        }
+    }
+
+    #[test]
+    fn pierced_triangle_becomes_three_fan_pieces() {
+        let t = [v(1.0, -1.0, 0.5), v(0.0, 1.0, 0.5), v(-1.0, -1.0, 0.5)];
+        let mut out = vec![];
+        assert_eq!(decompose(&t, 0, &mut out), AxisContact::At(0.5));
+        // One of the three fan triangles crosses theta = 0 and is split in two.
+        assert_eq!(out.len(), 4, "{out:?}");
+        let total: f64 = out.iter().map(|p| p.theta[1] - p.theta[0]).sum();
+        assert!((total - TAU).abs() < 1e-12, "{total}");
+    }
+
+    #[test]
+    fn edge_on_triangle_has_no_pieces() {
+        let t = [v(1.0, 1.0, 0.0), v(2.0, 2.0, 1.0), v(-1.0, -1.0, 3.0)];
+        let mut out = vec![];
+        assert_eq!(decompose(&t, 0, &mut out), AxisContact::EdgeOn);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn ordinary_triangle_two_pieces_covering_its_angle() {
+        let t = [v(2.0, 0.1, 0.0), v(1.0, 1.0, 1.0), v(0.5, 2.0, -1.0)];
+        let mut out = vec![];
+        assert_eq!(decompose(&t, 0, &mut out), AxisContact::None);
+        assert_eq!(out.len(), 2);
+        let lo = theta_of(2.0, 0.1);
+        let hi = theta_of(0.5, 2.0);
+        assert!((out[0].theta[0] - lo).abs() < 1e-15 && (out[1].theta[1] - hi).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,160 @@
+//! Oracle tests: the ray-oriented buffer's visible intervals equal the brute-force
+//! clipper's, on random scenes, at resolutions from 1x1 to 4096x1024.
+
+use glam::DVec3;
+use penumbra::light::{Emission, LinearLight};
+use penumbra::rng::Rng;
+use penumbra::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions};
+use proptest::prelude::*;
+
+/// Measure of the symmetric difference of two interval sets on [0, 1].
+fn sym_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let mut pts: Vec<f64> = a.iter().chain(b).flat_map(|iv| [iv[0], iv[1]]).collect();
+    pts.sort_by(f64::total_cmp);
+    let inside = |s: &[[f64; 2]], x: f64| s.iter().any(|iv| iv[0] <= x && x <= iv[1]);
+    pts.windows(2)
+        .map(|w| {
+            let m = 0.5 * (w[0] + w[1]);
+            if inside(a, m) != inside(b, m) {
+                w[1] - w[0]
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+/// Largest distance from an endpoint of one set to the nearest endpoint of the other,
+/// ignoring intervals shorter than `tol` (slivers whose existence is a matter of rounding).
+fn endpoint_gap(a: &[[f64; 2]], b: &[[f64; 2]], tol: f64) -> f64 {
+    let ends = |s: &[[f64; 2]]| -> Vec<f64> {
+        s.iter()
+            .filter(|iv| iv[1] - iv[0] > tol)
+            .flat_map(|iv| [iv[0], iv[1]])
+            .collect()
+    };
+    let (ea, eb) = (ends(a), ends(b));
+    let near = |x: f64, e: &[f64]| {
+        e.iter()
+            .map(|y| (x - y).abs())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut worst: f64 = 0.0;
+    for &x in &ea {
+        if !eb.is_empty() {
+            worst = worst.max(near(x, &eb));
+        } else {
+            worst = f64::INFINITY;
+        }
+    }
+    for &x in &eb {
+        if !ea.is_empty() {
+            worst = worst.max(near(x, &ea));
+        } else {
+            worst = f64::INFINITY;
+        }
+    }
+    worst
+}
+
+fn rand_point(rng: &mut Rng, s: f64) -> DVec3 {
+    DVec3::new(rng.range(-s, s), rng.range(-s, s), rng.range(-s, s))
+}
+
+/// A random scene: `n` triangles of size ~`size` in a cube of half-side 2, a random light.
+fn scene(seed: u64, n: usize, size: f64) -> (LinearLight, Occluders) {
+    let mut rng = Rng::new(seed);
+    let mut tris = Vec::with_capacity(n);
+    for _ in 0..n {
+        let c = rand_point(&mut rng, 2.0);
+        let t = [
+            c + rand_point(&mut rng, size),
+            c + rand_point(&mut rng, size),
+            c + rand_point(&mut rng, size),
+        ];
+        // Exactly as Embree would hold them.
+        tris.push(t.map(|p| p.as_vec3().as_dvec3()));
+    }
+    let a = rand_point(&mut rng, 1.5);
+    let b = a + rand_point(&mut rng, 1.0);
+    let light = LinearLight::new(a, b, [1.0; 3], 1.0, Emission::Isotropic).unwrap();
+    (light, Occluders::from_triangles(tris))
+}
+
+fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32)]) -> usize {
+    let (light, occ) = scene(seed, n_tris, size);
+    let brute = Brute::new(&light, &occ);
+    let robs: Vec<Rob> = res
+        .iter()
+        .map(|&(s, b)| {
+            Rob::build(
+                &light,
+                &occ,
+                &RobOptions {
+                    sectors: s,
+                    bands: b,
+                    ..Default::default()
+                },
+            )
+        })
+        .collect();
+    let mut rng = Rng::new(seed ^ 0xABCD);
+    let (mut vb, mut vr) = (Vec::new(), Vec::new());
+    let mut c = QueryCounters::default();
+    let mut partial = 0;
+    for _ in 0..receivers {
+        let x = rand_point(&mut rng, 3.0);
+        brute.visible(x, &mut vb, &mut c);
+        let m: f64 = vb.iter().map(|iv| iv[1] - iv[0]).sum();
+        if m > 0.0 && m < 1.0 {
+            partial += 1;
+        }
+        for (rob, r) in robs.iter().zip(res) {
+            rob.visible(x, &mut vr, &mut c);
+            let d = sym_diff(&vb, &vr);
+            let g = endpoint_gap(&vb, &vr, 1e-9);
+            // 1e-9 in the light parameter: the bound. Both sides compute the same
+            // edge-plane points from the same f64 vertices; they differ only where a
+            // triangle is fanned around its axis point or where an edge is shared, by a
+            // few ulps amplified by the projection.
+            assert!(
+                d <= 1e-9 && g <= 1e-9,
+                "seed {seed} res {r:?} x {x}: brute {vb:?} rob {vr:?} (sym diff {d:e}, gap {g:e})"
+            );
+        }
+    }
+    partial
+}
+
+/// The fixed scenes must actually exercise penumbrae, or the test proves little.
+fn assert_penumbrae(partial: usize, receivers: usize) {
+    assert!(
+        partial * 10 >= receivers,
+        "only {partial} of {receivers} receivers in penumbra"
+    );
+}
+
+#[test]
+fn buffer_equals_brute_force_across_resolutions() {
+    let res = [(1, 1), (2, 1), (7, 3), (90, 10), (720, 50), (4096, 1024)];
+    for seed in 0..4 {
+        assert_penumbrae(check(seed, 60, 0.6, 2000, &res), 2000);
+    }
+}
+
+#[test]
+fn buffer_equals_brute_force_small_triangles_many_receivers() {
+    assert_penumbrae(
+        check(99, 1500, 0.15, 6000, &[(1, 1), (360, 30), (1440, 100)]),
+        6000,
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    #[test]
+    fn prop_buffer_equals_brute_force(seed in any::<u64>(), n in 1usize..80, size in 0.05f64..1.5,
+                                      sectors in 1u32..800, bands in 1u32..80) {
+        check(seed, n, size, 400, &[(sectors, bands)]);
+    }
+}
