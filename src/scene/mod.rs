@@ -4,7 +4,12 @@
 //! `f32`, exactly as Embree holds them: the analytic side converts them to `f64` exactly, so
 //! that both shadow methods see the same occluders.
 
+pub mod desc;
 pub mod generators;
+pub mod load;
+pub mod obj;
+
+pub use load::{load, load_str, SceneError};
 
 use glam::DVec3;
 
