@@ -634,3 +634,16 @@ fn load_from_disk_resolves_relative_paths() {
     let _ = load_str("", &dir, Path::new("x.toml")).unwrap_err();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn context_survives_multi_line_arrays() {
+    let text = format!(
+        "{CAMERA}{LIGHT}[[mesh]]\ntriangles = [\n  [[0, 0, 0], [1, 0, 0], [0, 1, 0]],\n]\n\
+         [[mesh]]\nobj = \"cube.obj\"\nmaterial = {{ albedo = [1, 1, 1], shiny = true }}\n"
+    );
+    check(
+        &err(&text),
+        line_of(&text, "material"),
+        &["mesh 2", "shiny", "expected"],
+    );
+}

@@ -279,25 +279,46 @@ impl Cx<'_> {
         let mut counts: HashMap<String, usize> = HashMap::new();
         let mut current = None;
         for line in self.text.get(..end)?.lines() {
-            let t = line.trim_start();
-            if let Some(rest) = t.strip_prefix("[[") {
-                let name = rest.split("]]").next().unwrap_or("").trim().to_string();
-                let n = counts.entry(name.clone()).or_insert(0);
-                *n += 1;
-                current = Some(format!("{name} {n}"));
-            } else if let Some(rest) = t.strip_prefix('[') {
-                let name = rest.split(']').next().unwrap_or("").trim();
-                current = Some(match name.split_once('.') {
-                    Some((head, tail)) => match counts.get(head.trim()) {
-                        Some(n) => format!("{} {n}: {}", head.trim(), tail.trim()),
+            match header(line) {
+                Some((true, name)) => {
+                    let n = counts.entry(name.to_string()).or_insert(0);
+                    *n += 1;
+                    current = Some(format!("{name} {n}"));
+                }
+                Some((false, name)) => {
+                    current = Some(match name.split_once('.') {
+                        Some((head, tail)) => match counts.get(head.trim()) {
+                            Some(n) => format!("{} {n}: {}", head.trim(), tail.trim()),
+                            None => name.to_string(),
+                        },
                         None => name.to_string(),
-                    },
-                    None => name.to_string(),
-                });
+                    });
+                }
+                None => {}
             }
         }
         current
     }
+}
+
+/// A table header line: `[name]` gives `(false, name)`, `[[name]]` gives `(true, name)`.
+/// Lines of multi-line arrays (`[[0, 0, 0], ...`) are not headers: a header's name is
+/// a dotted key of letters, digits, `_` and `-`, followed only by a comment.
+fn header(line: &str) -> Option<(bool, &str)> {
+    let t = line.trim();
+    let (array, rest) = match t.strip_prefix("[[") {
+        Some(rest) => (true, rest),
+        None => (false, t.strip_prefix('[')?),
+    };
+    let close = if array { "]]" } else { "]" };
+    let (name, after) = rest.split_once(close)?;
+    let after = after.trim_start();
+    let name = name.trim();
+    let key_like = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | ' '));
+    (key_like && (after.is_empty() || after.starts_with('#'))).then_some((array, name))
 }
 
 /// `x > limit`, false for NaN.
@@ -909,7 +930,8 @@ mod tests {
     #[test]
     fn context_counts_array_tables() {
         let text =
-            "[camera]\nx=1\n[[light]]\na=1\n[[light]]\nb=2\n[[mesh]]\n[mesh.transform]\nq=1\n";
+            "[camera]\nx=1\n[[light]]\na=1\n[[light]]\nb=2\n[[mesh]]\n[mesh.transform]\nq=1\n\
+                    [[mesh]] # two\nt = [\n  [[0, 0, 0], [1, 0, 0], [0, 1, 0]],\n]\nz=1\n";
         let cx = Cx {
             text,
             file: Path::new("x"),
@@ -921,6 +943,10 @@ mod tests {
         assert_eq!(
             cx.context_at(text.find("q=1").unwrap()).as_deref(),
             Some("mesh 1: transform")
+        );
+        assert_eq!(
+            cx.context_at(text.find("z=1").unwrap()).as_deref(),
+            Some("mesh 2")
         );
         assert_eq!(
             cx.context_at(text.find("x=1").unwrap()).as_deref(),
