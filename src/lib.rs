@@ -8,6 +8,9 @@
 //! analytic one as the sample count rises.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+// `!(a > b)` is the NaN-safe test used throughout the geometry: it is true when either side
+// is NaN, so a non-finite value takes the rejecting branch instead of slipping through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod embree;
 pub mod light;

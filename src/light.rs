@@ -84,7 +84,11 @@ impl LinearLight {
         // endpoints' magnitude (below ~1e3 ulps of the coordinates) gives no direction.
         let len = (b - a).length();
         let scale = a.abs().max_element().max(b.abs().max_element());
-        if !(len > 0.0) || len <= scale * 1e3 * f64::EPSILON || !(1.0 / len).is_finite() {
+        if len.is_nan()
+            || len <= 0.0
+            || len <= scale * 1e3 * f64::EPSILON
+            || !(1.0 / len).is_finite()
+        {
             return Err(LightError::ZeroLength { a: a.to_array() });
         }
         Ok(LinearLight {

@@ -87,11 +87,9 @@ pub fn clip_triangle(lp: &LightPlane, t: &[DVec3; 3]) -> Option<[f64; 2]> {
         if d[i] == 0.0 {
             pts[k] = lp.in_plane(t[i]);
             k += 1;
-        } else if (d[i] < 0.0 && d[j] > 0.0) || (d[i] > 0.0 && d[j] < 0.0) {
-            if k < 3 {
-                pts[k] = lp.in_plane(lp.edge_point(t[i], t[j]));
-                k += 1;
-            }
+        } else if ((d[i] < 0.0 && d[j] > 0.0) || (d[i] > 0.0 && d[j] < 0.0)) && k < 3 {
+            pts[k] = lp.in_plane(lp.edge_point(t[i], t[j]));
+            k += 1;
         }
     }
     if k < 2 {

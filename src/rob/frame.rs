@@ -181,7 +181,7 @@ mod tests {
         for m in [1, 2, 7, 50, 1024] {
             for _ in 0..2000 {
                 let (r, z) = (rng.range(0.0, 3.0), rng.range(-4.0, 4.0));
-                let (phi, psi) = (phi_of(r, z), psi_of(r, z));
+                let phi = phi_of(r, z);
                 let jp = band_of(phi, m);
                 // A random point of the light triangle.
                 let (u, v) = (rng.next_f64(), rng.next_f64());
