@@ -42,6 +42,11 @@ impl Brute {
         }
     }
 
+    /// Number of triangles it clips against (edge-on ones excluded).
+    pub fn triangle_count(&self) -> usize {
+        self.tris.len()
+    }
+
     /// Visible intervals of the light parameter s in [0, 1] from world point `x` (see
     /// `Rob::visible`). `tested` counts every triangle, `passed` those the light plane
     /// crosses.

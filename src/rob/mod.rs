@@ -16,3 +16,47 @@ pub mod pieces;
 pub use brute::Brute;
 pub use buffer::{BuildStats, QueryCounters, Rob, RobOptions};
 pub use occluders::Occluders;
+
+use glam::DVec3;
+
+/// A light clipper with some candidate-selection structure: the buffer, the brute-force
+/// reference, or a conventional subdivision. All of them answer the same question with
+/// the same clipper, so their visible sets agree to rounding.
+pub trait VisibleSet: Sync {
+    /// Visible intervals of the light parameter s in [0, 1] (from a to b) seen from world
+    /// point `x`, written into `out` (cleared first; sorted, disjoint).
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters);
+
+    /// What building the structure took.
+    fn build_stats(&self) -> BuildStats;
+
+    /// Short name for reports (`rob`, `brute`, ...).
+    fn name(&self) -> &'static str;
+}
+
+impl VisibleSet for Rob {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        Rob::visible(self, x, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        self.stats().clone()
+    }
+    fn name(&self) -> &'static str {
+        "rob"
+    }
+}
+
+impl VisibleSet for Brute {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        Brute::visible(self, x, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        BuildStats {
+            triangles: self.triangle_count(),
+            ..Default::default()
+        }
+    }
+    fn name(&self) -> &'static str {
+        "brute"
+    }
+}
