@@ -61,7 +61,12 @@ fn generate_bindings(header_dir: &Path, out_file: &Path) {
 
     // bindgen panics (rather than returning an error) when it cannot load libclang; turn that
     // panic into the same advice as a missing header.
+    // bindgen's own panic message (and backtrace) would bury the advice: silence it while
+    // bindgen runs, then restore the default hook for our own message.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| builder.generate()));
+    std::panic::set_hook(default_hook);
     let bindings = match result {
         Ok(Ok(bindings)) => bindings,
         Ok(Err(e)) => fail(&format!("bindgen failed on {}: {e}", header.display())),
@@ -96,14 +101,15 @@ fn generate_bindings(header_dir: &Path, out_file: &Path) {
         let pos = text
             .find(&decl)
             .unwrap_or_else(|| panic!("bindings lack struct {name}"));
-        // The attributes sit on the lines just above the declaration.
-        let before = &text[..pos];
-        let attrs_start = before
-            .rfind("\n\n")
-            .or_else(|| before.rfind("}\n"))
-            .unwrap_or(0);
-        let attrs = &before[attrs_start..];
-        // bindgen writes `#[repr(C, align(N))]` (older versions split it in two attributes).
+        // The attributes are the `#[...]` lines right above the declaration.
+        let attrs: Vec<&str> = text[..pos]
+            .lines()
+            .rev()
+            .take_while(|l| l.trim_start().starts_with("#["))
+            .collect();
+        let attrs = attrs.join(" ");
+        // bindgen 0.70 writes `#[repr(C)]` and `#[repr(align(N))]` as two attributes, which
+        // mean the same as `#[repr(C, align(N))]`; accept either spelling.
         let wanted = format!("align({align})");
         assert!(
             attrs.contains("repr(C") && attrs.contains(&wanted),
