@@ -341,6 +341,9 @@ fn invalid_rays_are_errors_or_panics() {
     assert!(scene
         .try_intersect16(&[down_z(0.1, 0.1, 0.0, 9.0), bad])
         .is_err());
+    // Empty packets are no-ops.
+    assert_eq!(scene.intersect8(&[]), [None; 8]);
+    scene.occluded16(&[], &mut []);
     // Too many rays or too few outputs.
     let nine = [down_z(0.1, 0.1, 0.0, 9.0); 9];
     assert!(scene.try_intersect8(&nine).is_err());

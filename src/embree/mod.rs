@@ -741,6 +741,9 @@ macro_rules! packet_queries {
                     $n
                 )));
             }
+            if rays.is_empty() {
+                return Ok([None; $n]);
+            }
             let mut valid = $valid([0; $n]);
             // SAFETY: the packet is plain floats and integers, for which all-zero is valid.
             let mut rh: sys::$rayhit = unsafe { std::mem::zeroed() };
@@ -805,6 +808,9 @@ macro_rules! packet_queries {
                     out.len(),
                     $n
                 )));
+            }
+            if rays.is_empty() {
+                return Ok(());
             }
             let mut valid = $valid([0; $n]);
             // SAFETY: plain floats and integers, for which all-zero is valid.
