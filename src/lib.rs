@@ -14,6 +14,9 @@
 
 pub mod embree;
 pub mod light;
+pub mod probe;
+pub mod render;
 pub mod rng;
 pub mod rob;
 pub mod scene;
+pub mod shadows;

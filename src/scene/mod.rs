@@ -8,6 +8,7 @@ pub mod desc;
 pub mod generators;
 pub mod load;
 pub mod obj;
+pub mod overrides;
 
 pub use load::{load, load_str, SceneError};
 

@@ -1,0 +1,276 @@
+//! The renderer: Embree primary visibility, one of the shadow methods, Lambert shading.
+//!
+//! The phases are separate library calls (`prepare`, `primary::trace`, `shadow_pass`,
+//! `shade`), so that a comparison can share one primary pass between shadow methods and
+//! time only the shadow work.
+
+pub mod camera;
+pub mod output;
+pub mod primary;
+
+use std::time::Instant;
+
+use crate::embree::{self, EmbreeError};
+use crate::rob::{Occluders, RobOptions};
+use crate::scene::{RenderSettings, Scene, ShadowMode};
+use crate::shadows::{analytic, sampled, Accel, Method, ShadowResult};
+
+pub use output::{Frame, OutputError};
+pub use primary::GBuffer;
+
+/// A scene handed to Embree.
+pub struct Prepared {
+    /// The committed Embree scene.
+    pub embree: embree::Scene,
+    /// Scene mesh of each Embree geometry ID.
+    pub geom_mesh: Vec<usize>,
+    /// Seconds to build it.
+    pub build_s: f64,
+}
+
+/// Builds the Embree scene of all meshes.
+pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
+    let t = Instant::now();
+    let device = embree::Device::new()?;
+    let mut b = device.scene_builder()?;
+    let mut geom_mesh = Vec::new();
+    for (i, m) in scene.meshes.iter().enumerate() {
+        if m.indices.is_empty() {
+            continue;
+        }
+        let g = b.add_triangles(&m.positions, &m.indices)? as usize;
+        if geom_mesh.len() <= g {
+            geom_mesh.resize(g + 1, usize::MAX);
+        }
+        geom_mesh[g] = i;
+    }
+    let embree = b.commit()?;
+    Ok(Prepared {
+        embree,
+        geom_mesh,
+        build_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// The shadow method that render settings describe.
+pub fn method_of(settings: &RenderSettings, accel: Accel, rob: RobOptions) -> Method {
+    match settings.shadows {
+        ShadowMode::None => Method::None,
+        ShadowMode::Sampled => Method::Sampled {
+            samples: settings.samples,
+            sampling: settings.sampling,
+        },
+        ShadowMode::Analytic => Method::Analytic { accel, rob },
+    }
+}
+
+/// Runs one shadow method over the receivers of `g`.
+pub fn shadow_pass(
+    scene: &Scene,
+    prepared: &Prepared,
+    receivers: &[crate::shadows::Receiver],
+    method: &Method,
+) -> ShadowResult {
+    match method {
+        Method::None => analytic::unoccluded(&scene.lights, receivers),
+        Method::Sampled { samples, sampling } => sampled::shade(
+            &prepared.embree,
+            &scene.lights,
+            receivers,
+            *samples,
+            *sampling,
+        ),
+        Method::Analytic { accel, rob } => {
+            let occ = Occluders::from_scene(scene);
+            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, rob)
+                .shade(receivers, false)
+        }
+    }
+}
+
+/// Lambert shading: radiance = albedo / pi * sum over lights of colour * E, plus albedo *
+/// ambient; averaged over each pixel's samples; misses see the background.
+pub fn shade(
+    scene: &Scene,
+    g: &GBuffer,
+    sample_of_receiver: &[u32],
+    shadows: &ShadowResult,
+) -> Frame {
+    let spp = g.spp as usize;
+    let nl = shadows.lights;
+    let mut radiance = vec![[0f64; 3]; g.samples.len()];
+    for (ri, &si) in sample_of_receiver.iter().enumerate() {
+        let Some(s) = &g.samples[si as usize] else {
+            continue;
+        };
+        let mut e = [0f64; 3];
+        for (li, l) in scene.lights.iter().enumerate() {
+            let v = shadows.irradiance[ri * nl + li];
+            for (ec, lc) in e.iter_mut().zip(l.color) {
+                *ec += lc * v;
+            }
+        }
+        let amb = scene.render.ambient;
+        radiance[si as usize] =
+            [0, 1, 2].map(|c| s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c] as f64));
+    }
+    let bg = scene.render.background.map(|c| c as f64);
+    let pixels = radiance
+        .chunks(spp)
+        .zip(g.samples.chunks(spp))
+        .map(|(rad, hit)| {
+            let mut sum = [0f64; 3];
+            for (r, h) in rad.iter().zip(hit) {
+                let v = if h.is_some() { *r } else { bg };
+                for (sc, vc) in sum.iter_mut().zip(v) {
+                    *sc += vc;
+                }
+            }
+            sum.map(|v| (v / spp as f64) as f32)
+        })
+        .collect();
+    Frame {
+        width: g.width,
+        height: g.height,
+        pixels,
+    }
+}
+
+/// Seconds spent in each phase of a render.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Scene load (set by the caller).
+    pub load_s: f64,
+    /// Embree scene build.
+    pub embree_s: f64,
+    /// Primary rays.
+    pub primary_s: f64,
+    /// Shadow structures (buffer build).
+    pub shadow_build_s: f64,
+    /// Shadows (queries and integration, or shadow rays).
+    pub shadows_s: f64,
+    /// Shading.
+    pub shading_s: f64,
+    /// Writing the image (set by the caller).
+    pub write_s: f64,
+}
+
+/// Everything a render reports besides its image.
+#[derive(Clone, Debug)]
+pub struct RenderReport {
+    /// Phase timings.
+    pub timings: Timings,
+    /// The shadow pass's statistics.
+    pub shadows: crate::shadows::ShadowStats,
+    /// Pixel samples that hit a surface.
+    pub receivers: usize,
+    /// Pixels.
+    pub pixels: usize,
+    /// Threads used.
+    pub threads: usize,
+    /// The method used.
+    pub method: Method,
+}
+
+impl RenderReport {
+    /// A human-readable summary: phase times and, for analytic shadows, the buffer's
+    /// counters as averages per pixel.
+    pub fn summary(&self) -> String {
+        let t = &self.timings;
+        let mut s = String::new();
+        let px = self.pixels.max(1) as f64;
+        s += &format!(
+            "penumbra: {} pixels, {} receivers, {} threads, method {:?}\n",
+            self.pixels, self.receivers, self.threads, self.method
+        );
+        s += &format!(
+            "  scene load {:.3} s | embree build {:.3} s | primary {:.3} s | shadow build {:.3} s | shadows {:.3} s | shading {:.3} s | write {:.3} s\n",
+            t.load_s, t.embree_s, t.primary_s, t.shadow_build_s, t.shadows_s, t.shading_s, t.write_s
+        );
+        let c = &self.shadows.counters;
+        if c.receivers > 0 {
+            s += &format!(
+                "  per pixel: spans tested {:.2}, passed the five formulas {:.2}, hid part of the light {:.2}\n",
+                c.tested as f64 / px,
+                c.passed as f64 / px,
+                c.hid as f64 / px
+            );
+        }
+        if self.shadows.rays > 0 {
+            s += &format!(
+                "  shadow rays {} ({:.2} M/s wall)\n",
+                self.shadows.rays,
+                self.shadows.rays as f64 / self.timings.shadows_s.max(1e-9) / 1e6
+            );
+        }
+        for (i, b) in self.shadows.builds.iter().enumerate() {
+            match b {
+                Some(b) => {
+                    s += &format!(
+                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces, {} spans, {} entries in {} cells, {:.1} MiB, built in {:.3} s\n",
+                        i + 1,
+                        b.triangles,
+                        b.culled,
+                        b.edge_on,
+                        b.pieces,
+                        b.spans,
+                        b.entries,
+                        b.cells_filled,
+                        b.bytes as f64 / (1 << 20) as f64,
+                        b.build_s
+                    );
+                }
+                None if matches!(self.method, Method::Analytic { .. }) => {
+                    s += &format!("  light {}: no occluder, no buffer built\n", i + 1);
+                }
+                None => {}
+            }
+        }
+        s
+    }
+}
+
+/// Why a render failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// Embree refused the scene.
+    #[error("embree: {0}")]
+    Embree(#[from] EmbreeError),
+}
+
+/// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
+/// number of rows finished, then with the number of receivers shadowed.
+pub fn render(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
+    let prepared = prepare(scene)?;
+    let t = Instant::now();
+    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, progress);
+    let primary_s = t.elapsed().as_secs_f64();
+    let (receivers, index) = g.receivers();
+    let t = Instant::now();
+    let shadows = shadow_pass(scene, &prepared, &receivers, method);
+    let shadow_total = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let frame = shade(scene, &g, &index, &shadows);
+    let shading_s = t.elapsed().as_secs_f64();
+    let report = RenderReport {
+        timings: Timings {
+            embree_s: prepared.build_s,
+            primary_s,
+            shadow_build_s: shadows.stats.build_s,
+            shadows_s: (shadow_total - shadows.stats.build_s).max(0.0),
+            shading_s,
+            ..Default::default()
+        },
+        receivers: receivers.len(),
+        pixels: (g.width * g.height) as usize,
+        threads: rayon::current_num_threads(),
+        method: method.clone(),
+        shadows: shadows.stats,
+    };
+    Ok((frame, report))
+}

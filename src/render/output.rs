@@ -1,0 +1,130 @@
+//! Images and their files: linear RGB frames written as 8-bit sRGB PNG or linear float
+//! OpenEXR, through a temporary file and a rename, so that an interrupted or failed write
+//! never leaves a broken image where the user asked for one.
+
+use std::path::{Path, PathBuf};
+
+/// A linear-RGB image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Row-major pixels, top row first, linear RGB radiance.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+/// Why an image could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// Unsupported extension.
+    #[error("{}: unknown image format: expected a path ending in .png or .exr", .0.display())]
+    Format(PathBuf),
+    /// The folder does not exist or is not writable.
+    #[error("{}: cannot write the image ({source}): expected an existing, writable folder", .path.display())]
+    Io {
+        /// Output path.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The encoder failed.
+    #[error("{}: cannot encode the image: {source}", .path.display())]
+    Encode {
+        /// Output path.
+        path: PathBuf,
+        /// The encoder's error.
+        source: image::ImageError,
+    },
+}
+
+/// The sRGB transfer function of a linear value, clamped to [0, 1].
+#[inline]
+pub fn srgb_encode(v: f32) -> f32 {
+    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+impl Frame {
+    /// 8-bit sRGB bytes after multiplying by 2^exposure.
+    pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
+        let k = 2f64.powf(exposure) as f32;
+        self.pixels
+            .iter()
+            .flat_map(|p| p.map(|c| (srgb_encode(c * k) * 255.0 + 0.5) as u8))
+            .collect()
+    }
+
+    /// Writes the frame to `path` (.png: 8-bit sRGB with `exposure` stops; .exr: linear
+    /// 32-bit float, exposure applied too).
+    pub fn write(&self, path: &Path, exposure: f64) -> Result<(), OutputError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let fmt = match ext.as_deref() {
+            Some("png") => image::ImageFormat::Png,
+            Some("exr") => image::ImageFormat::OpenExr,
+            _ => return Err(OutputError::Format(path.to_path_buf())),
+        };
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let io = |source| OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        if !dir.is_dir() {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("folder {} does not exist", dir.display()),
+            )));
+        }
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let encoded = match fmt {
+            image::ImageFormat::Png => {
+                let buf =
+                    image::RgbImage::from_raw(self.width, self.height, self.to_srgb8(exposure));
+                buf.map(|b| b.save_with_format(&tmp, fmt))
+            }
+            _ => {
+                let k = 2f64.powf(exposure) as f32;
+                let data: Vec<f32> = self.pixels.iter().flat_map(|p| p.map(|c| c * k)).collect();
+                let buf = image::Rgb32FImage::from_raw(self.width, self.height, data);
+                buf.map(|b| b.save_with_format(&tmp, fmt))
+            }
+        };
+        let result = match encoded {
+            Some(r) => r,
+            None => Err(image::ImageError::Parameter(
+                image::error::ParameterError::from_kind(
+                    image::error::ParameterErrorKind::DimensionMismatch,
+                ),
+            )),
+        };
+        if let Err(e) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(match e {
+                image::ImageError::IoError(source) => io(source),
+                source => OutputError::Encode {
+                    path: path.to_path_buf(),
+                    source,
+                },
+            });
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
+    }
+}
