@@ -69,7 +69,7 @@ fn minimal_scene_loads_with_defaults() {
 /// those whose first line starts with `# fragment` must at least be valid TOML.
 #[test]
 fn documented_scenes_load() {
-    let md = std::fs::read_to_string(repo().join("docs/scene-format.md")).unwrap();
+    let md = std::fs::read_to_string(repo().join("README.md")).unwrap();
     let mut complete = 0;
     let mut rest = md.as_str();
     while let Some(start) = rest.find("```toml\n") {
@@ -84,7 +84,7 @@ fn documented_scenes_load() {
             continue;
         }
         complete += 1;
-        let (s, r) = load_str_with_report(block, &repo(), Path::new("docs/scene-format.md"))
+        let (s, r) = load_str_with_report(block, &repo(), Path::new("README.md"))
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(r.warnings.is_empty(), "{:?}", r.warnings);
         assert_eq!(s.meshes.len(), 2);

@@ -1,4 +1,4 @@
-//! The scene loader: TOML scene files (`docs/scene-format.md`) with inline triangles,
+//! The scene loader: TOML scene files (`README.md`) with inline triangles,
 //! OBJ/MTL files and procedural generators.
 //!
 //! Every error names the scene file, the line and column of the offending value where
@@ -248,7 +248,7 @@ impl Cx<'_> {
             .collect::<Vec<_>>()
             .join(": ");
         let message = if message.starts_with("missing field") && !message.contains("expected") {
-            format!("{message}: expected this key to be present (see docs/scene-format.md)")
+            format!("{message}: expected this key to be present (see README.md)")
         } else {
             message
         };

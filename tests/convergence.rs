@@ -1,0 +1,278 @@
+//! The two shadow methods converge: the Embree-sampled result approaches the analytic one
+//! as the sample count rises, at the rate light-model.md states for each strategy, on the
+//! shipped scenes and on random ones.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use penumbra::light::{Emission, LinearLight};
+use penumbra::rng::Rng;
+use penumbra::scene::{Camera, Mesh, RenderSettings, Sampling, Scene};
+use penumbra::shadows::Method;
+
+const NS: [u32; 6] = [1, 4, 16, 64, 256, 1024];
+
+/// Which receivers an error is measured over.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Class {
+    /// Some light partly hidden: the integrand has a visibility discontinuity.
+    Penumbra,
+    /// Every light fully visible: the integrand is smooth (but for the horizon kink).
+    Lit,
+}
+
+/// RMS over the receivers of `class` of (E_N - E) / E_unoccluded, per light, for each N.
+fn errors(s: &Setup, sampling: Sampling, class: Class) -> Vec<f64> {
+    let exact = s.run(&analytic());
+    let lit = s.run(&Method::None);
+    let nl = exact.lights;
+    let pen = penumbra_receivers(&exact);
+    let set: Vec<usize> = match class {
+        Class::Penumbra => pen,
+        Class::Lit => (0..exact.irradiance.len() / nl)
+            .filter(|&i| (0..nl).all(|l| exact.visible_fraction[i * nl + l] == 1.0))
+            .collect(),
+    };
+    assert!(set.len() > 200, "only {} {class:?} receivers", set.len());
+    NS.iter()
+        .map(|&n| {
+            let r = s.run(&sampled(n, sampling));
+            let mut sum = 0.0;
+            let mut count = 0usize;
+            for &i in &set {
+                for l in 0..nl {
+                    let k = i * nl + l;
+                    if lit.irradiance[k] > 0.0 {
+                        let e = (r.irradiance[k] - exact.irradiance[k]) / lit.irradiance[k];
+                        sum += e * e;
+                        count += 1;
+                    }
+                }
+            }
+            (sum / count as f64).sqrt()
+        })
+        .collect()
+}
+
+/// Least-squares slope of log(err) against log(N).
+fn slope(err: &[f64]) -> f64 {
+    let xs: Vec<f64> = NS.iter().map(|&n| (n as f64).ln()).collect();
+    let ys: Vec<f64> = err.iter().map(|e| e.ln()).collect();
+    let (mx, my) = (xs.iter().sum::<f64>() / 6.0, ys.iter().sum::<f64>() / 6.0);
+    let num: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let den: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    num / den
+}
+
+/// Asserts the convergence rates.
+///
+/// Lit receivers (smooth integrand): stratified (jittered) RMS ~ N^-1.5 and random
+/// ~ N^-0.5, as light-model.md states; regular (midpoint) ~ N^-2 or better.
+/// Penumbra receivers: the visibility step makes the stratum that contains it a
+/// Bernoulli trial of weight 1/N, so jittered sampling falls to ~ N^-1 there (the N^-1.5
+/// of light-model.md holds only for smooth integrands); regular ~ N^-1; random ~ N^-0.5.
+/// The bounds allow about +-0.3 around each exponent: a fit over six points of RMS errors
+/// averaged over hundreds of receivers is stable to about +-0.1, and at N = 1 the
+/// asymptotic rate has not set in.
+fn check_rates(s: &Setup, label: &str) {
+    let cases = [
+        (Class::Penumbra, Sampling::Stratified, -1.35, -0.8),
+        (Class::Penumbra, Sampling::Regular, -1.35, -0.7),
+        (Class::Penumbra, Sampling::Random, -0.8, -0.3),
+        (Class::Lit, Sampling::Stratified, -1.85, -1.2),
+        (Class::Lit, Sampling::Regular, -4.0, -1.7),
+        (Class::Lit, Sampling::Random, -0.8, -0.3),
+    ];
+    let mut failures = vec![];
+    for (class, sampling, lo, hi) in cases {
+        let e = errors(s, sampling, class);
+        let k = slope(&e);
+        eprintln!("{label} {class:?} {sampling:?}: errors {e:.3?} slope {k:.2}");
+        // Monotone decrease, allowing 10% statistical wobble.
+        let monotone = e.windows(2).all(|w| w[1] < w[0] * 1.1) && e[5] < e[0];
+        if !monotone || !(lo <= k && k <= hi) {
+            failures.push(format!(
+                "{class:?} {sampling:?}: slope {k:.2} not in [{lo}, {hi}] or not falling: {e:.3?}"
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{label}: {failures:#?}");
+}
+
+/// At N = 1024 stratified, every pixel off the image's silhouettes is within 1/255 of its
+/// lit value of the analytic pixel, in every channel, when each pixel averages 4 receivers
+/// (spp = 4). With one receiver a pixel the bound holds on all but a few pixels: a receiver
+/// that sees only a grazing sliver of a light has a jittered error of up to (integrand at
+/// the visibility step / mean integrand) / N, measured at 4.4/1024 on 2 of 2768 pixels of
+/// airplane-blocks at 96x72; there the test asks for 99.5% of the pixels within 1/255
+/// and all within 2/255.
+fn check_1024(s: &Setup, label: &str) {
+    let exact = s.image(&s.run(&analytic()));
+    let sampled = s.image(&s.run(&sampled(1024, Sampling::Stratified)));
+    let mut unshadowed = s.scene.clone();
+    unshadowed.render.ambient = [0.0; 3];
+    let lit_setup_frame = {
+        let lit = s.run(&Method::None);
+        penumbra::render::shade(&unshadowed, &s.g, &s.index, &lit)
+    };
+    let sil = s.silhouette();
+    let mut worst: f64 = 0.0;
+    let mut over = vec![];
+    let mut checked = 0usize;
+    for (i, ((a, b), l)) in exact
+        .pixels
+        .iter()
+        .zip(&sampled.pixels)
+        .zip(&lit_setup_frame.pixels)
+        .enumerate()
+    {
+        if sil[i] {
+            continue;
+        }
+        for c in 0..3 {
+            let lit = l[c] as f64;
+            if lit <= 0.0 {
+                continue;
+            }
+            let d = (a[c] as f64 - b[c] as f64).abs() / lit;
+            worst = worst.max(d);
+            checked += 1;
+            if d >= 1.0 / 255.0 {
+                over.push((i, c, d));
+            }
+        }
+    }
+    eprintln!(
+        "{label} (spp {}): worst |sampled(1024) - analytic| / lit = {worst:.2e}; {} of {checked} over 1/255: {over:?}",
+        s.g.spp,
+        over.len()
+    );
+    if s.g.spp >= 4 {
+        assert!(over.is_empty(), "{label}: {over:?}");
+    } else {
+        assert!(
+            worst < 2.0 / 255.0 && over.len() * 200 <= checked,
+            "{label}: {over:?}"
+        );
+    }
+}
+
+#[test]
+fn teapot_grid_converges() {
+    let s = Setup::new(shipped("teapot-grid.toml", 96, 72), 1);
+    check_rates(&s, "teapot-grid");
+    check_1024(&s, "teapot-grid");
+    check_1024(
+        &Setup::new(shipped("teapot-grid.toml", 96, 72), 4),
+        "teapot-grid",
+    );
+}
+
+#[test]
+fn airplane_blocks_converges() {
+    let s = Setup::new(shipped("airplane-blocks.toml", 96, 72), 1);
+    check_rates(&s, "airplane-blocks");
+    check_1024(&s, "airplane-blocks");
+    check_1024(
+        &Setup::new(shipped("airplane-blocks.toml", 96, 72), 4),
+        "airplane-blocks",
+    );
+}
+
+/// A floor under random triangles, one random light above.
+fn random_scene(seed: u64, emission: Emission) -> Scene {
+    let mut rng = Rng::new(seed);
+    let mut positions = vec![
+        [-3.0f32, -3.0, 0.0],
+        [3.0, -3.0, 0.0],
+        [3.0, 3.0, 0.0],
+        [-3.0, 3.0, 0.0],
+    ];
+    let mut indices = vec![[0u32, 1, 2], [0, 2, 3]];
+    for _ in 0..40 {
+        let c = DVec3::new(
+            rng.range(-1.5, 1.5),
+            rng.range(-1.5, 1.5),
+            rng.range(0.3, 1.5),
+        );
+        let base = positions.len() as u32;
+        for _ in 0..3 {
+            let p = c + DVec3::new(
+                rng.range(-0.4, 0.4),
+                rng.range(-0.4, 0.4),
+                rng.range(-0.2, 0.2),
+            );
+            positions.push(p.as_vec3().to_array());
+        }
+        indices.push([base, base + 1, base + 2]);
+    }
+    let a = DVec3::new(
+        rng.range(-1.0, 0.0),
+        rng.range(-1.0, 0.0),
+        rng.range(2.5, 3.0),
+    );
+    let b = a + DVec3::new(
+        rng.range(0.5, 1.5),
+        rng.range(0.5, 1.5),
+        rng.range(-0.3, 0.3),
+    );
+    Scene {
+        camera: Camera {
+            eye: DVec3::new(0.0, -4.0, 5.0),
+            look_at: DVec3::ZERO,
+            up: DVec3::Z,
+            fov_deg: 45.0,
+            width: 96,
+            height: 72,
+        },
+        lights: vec![LinearLight::new(a, b, [1.0; 3], 5.0, emission).unwrap()],
+        meshes: vec![Mesh {
+            name: "random".into(),
+            positions,
+            normals: None,
+            indices,
+            albedo: [0.8; 3],
+            closed: false,
+        }],
+        render: RenderSettings::default(),
+    }
+}
+
+#[test]
+fn random_scenes_converge() {
+    for (seed, emission) in [(1, Emission::Isotropic), (2, Emission::Tube)] {
+        let s = Setup::new(random_scene(seed, emission), 1);
+        check_rates(&s, &format!("random {seed} {emission:?}"));
+        check_1024(&s, &format!("random {seed} {emission:?}"));
+        check_1024(
+            &Setup::new(random_scene(seed, emission), 4),
+            &format!("random {seed} {emission:?}"),
+        );
+    }
+}
+
+/// With nothing to occlude, the sampled estimate converges to the unoccluded closed form.
+#[test]
+fn sampled_converges_to_closed_form_without_occluders() {
+    let mut scene = random_scene(3, Emission::Tube);
+    scene.meshes[0].indices.truncate(2); // the floor alone: it cannot shadow itself
+    let s = Setup::new(scene, 1);
+    let exact = s.run(&Method::None);
+    let mut prev = f64::INFINITY;
+    for n in [4, 64, 1024] {
+        let r = s.run(&sampled(n, Sampling::Stratified));
+        let worst = r
+            .irradiance
+            .iter()
+            .zip(&exact.irradiance)
+            .map(|(a, b)| (a - b).abs() / b.max(1e-300))
+            .fold(0.0, f64::max);
+        eprintln!("no occluder, N = {n}: worst relative error {worst:.2e}");
+        assert!(worst < prev);
+        prev = worst;
+    }
+    // Smooth integrand: stratified sampling error ~ N^-1.5 or better; at N = 1024 the worst
+    // receiver is far below 1e-3.
+    assert!(prev < 1e-3, "{prev}");
+}
