@@ -12,6 +12,7 @@
 // is NaN, so a non-finite value takes the rejecting branch instead of slipping through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod conventional;
 pub mod embree;
 pub mod light;
 pub mod rng;

@@ -1,0 +1,314 @@
+//! The conventional candidate-selection methods that the seed measures before introducing
+//! the ray-oriented buffer (seed section 3.2): the light buffer (sectors only), a uniform
+//! 3D grid through which each receiver's light triangle is scan-converted, and their
+//! combination (the triangles common to both lists).
+//!
+//! Frame and units: the light's frame of `rob::frame` (light centre at the origin, axis on
+//! +z, half-length 1; one frame unit is half the light's length), f64 throughout. Results
+//! are in the light parameter s in [0, 1], as for every `VisibleSet`.
+//!
+//! All three clip whole triangles with the same clipper as the brute-force reference
+//! (`rob::brute::clip_triangle`), subtract with the same `rob::clip::subtract`, stop once
+//! the light is fully hidden, drop edge-on triangles and answer receivers on the axis from
+//! the axis crossings, exactly as `Brute` does. They differ from it only in which
+//! triangles they clip, and every selection is conservative, so their visible sets agree
+//! with `Brute`'s up to the order of subtraction (rounding).
+//!
+//! Each query runs in two phases, as the seed times them: candidate selection (gathering
+//! a deduplicated candidate list) and light clipping. `select_only` runs the first phase
+//! alone, so that a timing tool can take clipping as the difference.
+
+mod combined;
+mod grid;
+mod lightbuffer;
+
+pub use combined::Combined;
+pub use grid::triangle_box_overlap;
+pub use grid::Grid;
+pub use lightbuffer::LightBuffer;
+
+use std::cell::RefCell;
+
+use glam::DVec3;
+
+use crate::light::LinearLight;
+use crate::rob::brute::clip_triangle;
+use crate::rob::buffer::{to_light_parameter, visible_on_axis};
+use crate::rob::clip::{subtract, LightPlane};
+use crate::rob::frame::LightFrame;
+use crate::rob::occluders::Occluders;
+use crate::rob::pieces::{axis_contact, AxisContact};
+use crate::rob::{BuildStats, QueryCounters, VisibleSet};
+
+/// Largest number of light-buffer sectors accepted.
+pub const MAX_SECTORS: u32 = 65536;
+/// Largest number of grid voxels per axis accepted (512^3 voxels hold 512 MiB of list
+/// offsets alone).
+pub const MAX_GRID: u32 = 512;
+
+/// A resolution outside what the structures accept.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ResolutionError {
+    /// Sector count 0 or above `MAX_SECTORS`.
+    #[error("light buffer with {0} sectors: expected 1..={MAX_SECTORS}")]
+    Sectors(u32),
+    /// Grid resolution 0 or above `MAX_GRID`.
+    #[error("grid with {0} voxels per axis: expected 1..={MAX_GRID}")]
+    Grid(u32),
+    /// More list entries than the u32 offsets can address.
+    #[error("{0} list entries: more than the u32 offsets can address")]
+    TooManyEntries(usize),
+}
+
+pub(crate) fn check_sectors(n: u32) -> Result<u32, ResolutionError> {
+    if (1..=MAX_SECTORS).contains(&n) {
+        Ok(n)
+    } else {
+        Err(ResolutionError::Sectors(n))
+    }
+}
+
+pub(crate) fn check_grid(g: u32) -> Result<u32, ResolutionError> {
+    if (1..=MAX_GRID).contains(&g) {
+        Ok(g)
+    } else {
+        Err(ResolutionError::Grid(g))
+    }
+}
+
+/// The occluders of one light as every conventional method sees them: frame triangles
+/// (edge-on ones dropped, as in `Brute`), and the heights where the axis meets the rest.
+#[derive(Debug)]
+pub(crate) struct Prepared {
+    pub frame: LightFrame,
+    pub tris: Vec<[DVec3; 3]>,
+    pub axis_hits: Vec<f64>,
+    /// Triangles offered before dropping.
+    pub offered: usize,
+    pub edge_on: usize,
+}
+
+impl Prepared {
+    pub fn new(light: &LinearLight, occ: &Occluders) -> Prepared {
+        let frame = LightFrame::new(light);
+        let (all, _, _) = occ.in_frame(&frame, light, None);
+        let mut tris = Vec::with_capacity(all.len());
+        let mut axis_hits = Vec::new();
+        let mut edge_on = 0;
+        for t in all {
+            match axis_contact(&t) {
+                AxisContact::EdgeOn => {
+                    edge_on += 1;
+                    continue;
+                }
+                AxisContact::At(z) => axis_hits.push(z),
+                AxisContact::None => {}
+            }
+            tris.push(t);
+        }
+        Prepared {
+            frame,
+            tris,
+            axis_hits,
+            offered: occ.len(),
+            edge_on,
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.tris.len() * std::mem::size_of::<[DVec3; 3]>() + self.axis_hits.len() * 8
+    }
+
+    pub fn stats(&self) -> BuildStats {
+        BuildStats {
+            triangles: self.offered,
+            edge_on: self.edge_on,
+            ..Default::default()
+        }
+    }
+
+    /// Light clipping of the candidates `ids` (frame z intervals in `out`, which starts as
+    /// the whole light); stops once the light is fully hidden.
+    pub fn clip(
+        &self,
+        lp: &LightPlane,
+        ids: &[u32],
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+    ) {
+        out.clear();
+        out.push([-1.0, 1.0]);
+        for &t in ids {
+            let Some([lo, hi]) = clip_triangle(lp, &self.tris[t as usize]) else {
+                continue;
+            };
+            c.passed += 1;
+            if subtract(out, lo, hi) > 0.0 {
+                c.hid += 1;
+                if out.is_empty() {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// The whole query around a selection `select(lp, scratch)` that leaves the
+    /// deduplicated candidates in `scratch.cand`.
+    pub fn visible(
+        &self,
+        x: DVec3,
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+        select: impl FnOnce(DVec3, &LightPlane, &mut Scratch),
+    ) {
+        let p = self.frame.to_frame(x);
+        c.receivers += 1;
+        match LightPlane::of(p) {
+            None => visible_on_axis(p.z, self.axis_hits.iter().copied(), out),
+            Some(lp) => with_scratch(self.tris.len(), |s| {
+                select(p, &lp, s);
+                c.tested += s.cand.len() as u64;
+                self.clip(&lp, &s.cand, out, c);
+            }),
+        }
+        to_light_parameter(out);
+    }
+
+    /// Candidate count of the selection alone (0 on the axis, where no selection runs).
+    pub fn select_only(
+        &self,
+        x: DVec3,
+        select: impl FnOnce(DVec3, &LightPlane, &mut Scratch),
+    ) -> usize {
+        let p = self.frame.to_frame(x);
+        match LightPlane::of(p) {
+            None => 0,
+            Some(lp) => with_scratch(self.tris.len(), |s| {
+                select(p, &lp, s);
+                s.cand.len()
+            }),
+        }
+    }
+}
+
+/// Per-thread query scratch: a "last seen" stamp per triangle for deduplication without
+/// clearing, and the candidate list. Reused across queries and across structures (a
+/// stamp from another structure or an earlier query never equals the current `gen`).
+#[derive(Default)]
+pub(crate) struct Scratch {
+    pub stamp: Vec<u32>,
+    pub gen: u32,
+    pub cand: Vec<u32>,
+}
+
+impl Scratch {
+    /// Starts a query over `n` triangles: a fresh generation, an empty candidate list.
+    fn begin(&mut self, n: usize) {
+        if self.stamp.len() < n {
+            self.stamp.resize(n, 0);
+        }
+        self.gen = self.gen.wrapping_add(1);
+        if self.gen == 0 {
+            // After 2^32 queries on one thread: clear once so old stamps cannot collide.
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.gen = 1;
+        }
+        self.cand.clear();
+    }
+
+    /// Marks triangle `t` seen; true the first time in this query.
+    #[inline]
+    pub fn first_visit(&mut self, t: u32) -> bool {
+        let s = &mut self.stamp[t as usize];
+        if *s == self.gen {
+            false
+        } else {
+            *s = self.gen;
+            true
+        }
+    }
+
+    /// Whether triangle `t` was marked in this query.
+    #[inline]
+    pub fn seen(&self, t: u32) -> bool {
+        self.stamp[t as usize] == self.gen
+    }
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|s| {
+        let mut s = s.borrow_mut();
+        s.begin(n);
+        f(&mut s)
+    })
+}
+
+/// Offsets of per-cell lists built from (cell, item) pairs produced in a deterministic
+/// order: a counting sort, so each cell's items keep that order.
+pub(crate) fn bucket(
+    cells: usize,
+    parts: &[Vec<(u32, u32)>],
+) -> Result<(Vec<u32>, Vec<u32>), ResolutionError> {
+    let total: usize = parts.iter().map(Vec::len).sum();
+    if total > u32::MAX as usize {
+        return Err(ResolutionError::TooManyEntries(total));
+    }
+    let mut start = vec![0u32; cells + 1];
+    for p in parts {
+        for &(c, _) in p {
+            start[c as usize + 1] += 1;
+        }
+    }
+    for c in 1..start.len() {
+        start[c] += start[c - 1];
+    }
+    let mut fill = start.clone();
+    let mut items = vec![0u32; total];
+    for p in parts {
+        for &(c, t) in p {
+            items[fill[c as usize] as usize] = t;
+            fill[c as usize] += 1;
+        }
+    }
+    Ok((start, items))
+}
+
+impl VisibleSet for LightBuffer {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        LightBuffer::visible(self, x, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        self.stats().clone()
+    }
+    fn name(&self) -> &'static str {
+        "lightbuffer"
+    }
+}
+
+impl VisibleSet for Grid {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        Grid::visible(self, x, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        self.stats().clone()
+    }
+    fn name(&self) -> &'static str {
+        "grid"
+    }
+}
+
+impl VisibleSet for Combined {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        Combined::visible(self, x, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        self.stats().clone()
+    }
+    fn name(&self) -> &'static str {
+        "combined"
+    }
+}
