@@ -138,12 +138,24 @@ fn compare(light: &LinearLight, occ: &Occluders, recv: &[DVec3], r: &Res, tag: &
     partial
 }
 
-fn receivers(seed: u64, n: usize) -> Vec<DVec3> {
+/// Receivers: mostly in and around the occluders' box (half-side ~2.6), one in ten far
+/// outside it and the grid's, one in ten on an occluder (the rendering case: the
+/// receiver's own triangle is a candidate whose section passes through P).
+fn receivers(seed: u64, n: usize, occ: &Occluders) -> Vec<DVec3> {
     let mut rng = Rng::new(seed ^ 0xABCD);
     (0..n)
         .map(|i| match i % 10 {
-            // Far outside the occluders' box (half-side ~2.6) and the grid's.
             0 => rand_point(&mut rng, 12.0),
+            1 if !occ.is_empty() => {
+                let t = occ.tris[rng.below(occ.len() as u64) as usize];
+                let (u, v) = (rng.next_f64(), rng.next_f64());
+                let (u, v) = if u + v > 1.0 {
+                    (1.0 - u, 1.0 - v)
+                } else {
+                    (u, v)
+                };
+                t[0] + u * (t[1] - t[0]) + v * (t[2] - t[0])
+            }
             _ => rand_point(&mut rng, 3.0),
         })
         .collect()
@@ -157,9 +169,9 @@ const ALL: Res = Res {
 
 #[test]
 fn conventional_equal_brute_force_across_resolutions() {
-    for seed in 0..3 {
+    for seed in 0..6 {
         let (light, occ) = scene(seed, 60, 0.6);
-        let recv = receivers(seed, 1500);
+        let recv = receivers(seed, 2000, &occ);
         let partial = compare(&light, &occ, &recv, &ALL, &format!("seed {seed}"));
         assert!(partial * 10 >= recv.len(), "only {partial} in penumbra");
     }
@@ -168,7 +180,7 @@ fn conventional_equal_brute_force_across_resolutions() {
 #[test]
 fn conventional_equal_brute_force_small_triangles() {
     let (light, occ) = scene(99, 1500, 0.15);
-    let recv = receivers(99, 3000);
+    let recv = receivers(99, 3000, &occ);
     let r = Res {
         lb: &[90, 720],
         grid: &[10, 50],
@@ -220,7 +232,7 @@ fn conventional_equal_brute_force_on_the_axis() {
 #[test]
 fn selection_selects() {
     let (light, occ) = scene(42, 2000, 0.1);
-    let recv = receivers(42, 2000);
+    let recv = receivers(42, 2000, &occ);
     let lb = LightBuffer::build(&light, &occ, 720).unwrap();
     let grid = Grid::build(&light, &occ, 50).unwrap();
     let comb = Combined::build(&light, &occ, 720, 50).unwrap();
@@ -326,13 +338,13 @@ fn build_is_deterministic_across_thread_counts() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]
     fn prop_conventional_equal_brute_force(seed in any::<u64>(), n in 1usize..80,
                                            size in 0.05f64..1.5, sectors in 1u32..2000,
                                            g in 1u32..64) {
         let (light, occ) = scene(seed, n, size);
-        let recv = receivers(seed, 300);
+        let recv = receivers(seed, 400, &occ);
         let r = Res { lb: &[sectors], grid: &[g], comb: &[(sectors, g)] };
         compare(&light, &occ, &recv, &r, &format!("seed {seed}"));
     }
