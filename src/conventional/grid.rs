@@ -13,11 +13,13 @@
 //!
 //! 3D scan-conversion: a triangle is clipped (Sutherland-Hodgman) to each x slab of its
 //! bounding box, the piece to each y slab of the piece's bounding box, and the z range of
-//! the final polygon gives the voxels of that column. This visits exactly the voxels that
-//! the separating-axis test of Akenine-Moller (2001, `triangle_box_overlap`) accepts,
-//! with work proportional to their number rather than to the volume of the triangle's
-//! bounding box (the unit tests check the two agree). Slabs are widened by a tiny margin
-//! so that rounding never drops a voxel the triangle touches.
+//! the final polygon gives the voxels of that column. In exact arithmetic this visits
+//! exactly the voxels that the separating-axis test of Akenine-Moller (2001,
+//! `triangle_box_overlap`) accepts, with work proportional to their number (about g^2 for
+//! a light triangle crossing the grid) rather than to the volume of the triangle's
+//! bounding box (g^3). Slabs are widened by a tiny margin so that rounding never drops a
+//! voxel the triangle touches; the unit tests check that the visited set holds every
+//! voxel SAT accepts and nothing SAT rejects on a box grown by 1e-6 of a voxel.
 
 use std::time::Instant;
 
