@@ -91,7 +91,7 @@ fn check_rates(s: &Setup, label: &str) {
         eprintln!("{label} {class:?} {sampling:?}: errors {e:.3?} slope {k:.2}");
         // Monotone decrease, allowing 10% statistical wobble.
         let monotone = e.windows(2).all(|w| w[1] < w[0] * 1.1) && e[5] < e[0];
-        if !monotone || !(lo <= k && k <= hi) {
+        if !(monotone && lo <= k && k <= hi) {
             failures.push(format!(
                 "{class:?} {sampling:?}: slope {k:.2} not in [{lo}, {hi}] or not falling: {e:.3?}"
             ));
