@@ -137,7 +137,9 @@ pub fn probe(
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let d = opts.offset.unwrap_or_else(|| primary::offset_at(base, p.x));
+            let d = opts
+                .offset
+                .unwrap_or_else(|| primary::offset_at(base, p.x - scene.origin));
             Receiver {
                 x: p.x + d * p.n,
                 n: p.n,
@@ -172,6 +174,7 @@ pub fn probe(
         let kernel_x: Vec<DVec3> = points.iter().map(|p| p.x).collect();
         let res = sampled::shade_at(
             &prepared.embree,
+            scene.origin,
             &scene.lights,
             &receivers,
             Some(&kernel_x),

@@ -236,6 +236,7 @@ fn random_scene(seed: u64, emission: Emission) -> Scene {
             closed: false,
         }],
         render: RenderSettings::default(),
+        origin: DVec3::ZERO,
     }
 }
 

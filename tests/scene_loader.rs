@@ -505,9 +505,14 @@ fn transform_maps_points_and_normals() {
     );
     let (s, _) = parse(&text).unwrap();
     let m = &s.meshes[0];
-    assert!(m.positions.contains(&[10.0, 2.0, 0.0]), "{:?}", m.positions);
-    assert!(m.positions.contains(&[10.0, 0.0, 0.0]), "{:?}", m.positions);
-    assert!(m.positions.contains(&[8.0, 2.0, 0.0]), "{:?}", m.positions);
+    let world: Vec<[f32; 3]> = m
+        .positions
+        .iter()
+        .map(|&p| s.world(p).as_vec3().to_array())
+        .collect();
+    assert!(world.contains(&[10.0, 2.0, 0.0]), "{:?}", world);
+    assert!(world.contains(&[10.0, 0.0, 0.0]), "{:?}", world);
+    assert!(world.contains(&[8.0, 2.0, 0.0]), "{:?}", world);
     assert_eq!(m.normals.as_ref().unwrap(), &vec![[0.0, 0.0, 1.0]; 4]);
 
     // Rotate 90 degrees about x: the +z normal becomes -y, and the winding follows.
@@ -516,10 +521,15 @@ fn transform_maps_points_and_normals() {
     );
     let (s, _) = parse(&text).unwrap();
     let m = &s.meshes[0];
-    assert!(m.positions.contains(&[1.0, 0.0, 1.0]), "{:?}", m.positions);
+    let world: Vec<[f32; 3]> = m
+        .positions
+        .iter()
+        .map(|&p| s.world(p).as_vec3().to_array())
+        .collect();
+    assert!(world.contains(&[1.0, 0.0, 1.0]), "{:?}", world);
     assert_eq!(m.normals.as_ref().unwrap()[0], [0.0, -1.0, 0.0]);
     for t in 0..m.triangle_count() {
-        let [a, b, c] = m.triangle(t).map(glam::Vec3::from);
+        let [a, b, c] = m.triangle(t).map(glam::Vec3::from); // relative: differences are the same
         let n = (b - a).cross(c - a).normalize();
         assert!(
             (n - glam::Vec3::NEG_Y).length() < 1e-6,
@@ -534,7 +544,10 @@ fn transform_maps_points_and_normals() {
          transform = {{ rotate_deg = [90, 0, 90] }}\n"
     );
     let (s, _) = parse(&text).unwrap();
-    assert_eq!(s.meshes[0].positions[0], [0.0, 1.0, 0.0]);
+    assert_eq!(
+        s.world(s.meshes[0].positions[0]).as_vec3().to_array(),
+        [0.0, 1.0, 0.0]
+    );
 
     // A non-uniform scale tilts normals by the inverse transpose: the plane x + z = 0
     // (normal (1, 0, 1)) scaled by 2 along x is x + 2z = 0, normal (1, 0, 2)/sqrt5.

@@ -75,6 +75,7 @@ pub fn shadow_pass(
         Method::None => analytic::unoccluded(&scene.lights, receivers),
         Method::Sampled { samples, sampling } => sampled::shade(
             &prepared.embree,
+            scene.origin,
             &scene.lights,
             receivers,
             *samples,

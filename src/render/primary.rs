@@ -25,10 +25,11 @@ pub fn receiver_offset(scene: &Scene) -> f64 {
     }
 }
 
-/// The offset at point x: `base` raised to 16 f32 ulps of x's largest coordinate.
+/// The offset at a point whose coordinates relative to the scene origin (as Embree holds
+/// them, in f32) are `rel`: `base` raised to 16 f32 ulps of the largest of them.
 #[inline]
-pub fn offset_at(base: f64, x: DVec3) -> f64 {
-    base.max(x.abs().max_element() * (1.0 / (1u64 << 19) as f64))
+pub fn offset_at(base: f64, rel: DVec3) -> f64 {
+    base.max(rel.abs().max_element() * (1.0 / (1u64 << 19) as f64))
 }
 
 /// One visible surface sample.
@@ -108,7 +109,8 @@ pub fn trace(
     let offset = receiver_offset(scene);
     let row_len = (w * spp) as usize;
     let mut samples = vec![None; row_len * h as usize];
-    let eye = cam.eye().as_vec3().to_array();
+    let origin = scene.origin;
+    let eye = (cam.eye() - origin).as_vec3().to_array();
     samples
         .par_chunks_mut(row_len)
         .enumerate()
@@ -135,7 +137,8 @@ pub fn trace(
                     let (u, v) = (hit.u as f64, hit.v as f64);
                     // The hit point from the triangle's own vertices, in f64: it lies on the
                     // triangle to rounding, which eye + t dir in f32 would not.
-                    let point = v0 + u * (v1 - v0) + v * (v2 - v0);
+                    let rel = v0 + u * (v1 - v0) + v * (v2 - v0);
+                    let point = origin + rel;
                     let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
                     if ng == DVec3::ZERO {
                         continue;
@@ -158,7 +161,7 @@ pub fn trace(
                         }
                     }
                     let i = base + j;
-                    let x = point + offset_at(offset, point) * ng;
+                    let x = point + offset_at(offset, rel) * ng;
                     row[i] = Some(Surface {
                         receiver: Receiver {
                             x,

@@ -26,19 +26,21 @@ fn to_d(p: [f32; 3]) -> DVec3 {
 }
 
 impl Occluders {
-    /// All triangles of the scene's meshes.
+    /// All triangles of the scene's meshes, in world space.
     pub fn from_scene(scene: &Scene) -> Self {
-        Self::from_meshes(&scene.meshes)
+        Self::from_meshes(&scene.meshes, scene.origin)
     }
 
-    /// All triangles of `meshes`.
-    pub fn from_meshes(meshes: &[Mesh]) -> Self {
+    /// All triangles of `meshes`, whose vertices are relative to `origin`.
+    pub fn from_meshes(meshes: &[Mesh], origin: DVec3) -> Self {
         let mut o = Occluders::default();
         for (mi, m) in meshes.iter().enumerate() {
             o.orientation
                 .push(m.closed.then(|| m.signed_volume() > 0.0));
             for i in 0..m.triangle_count() {
-                o.tris.push(m.triangle(i).map(to_d));
+                // origin + exact f64 of the f32 vertex: the world point Embree's triangle
+                // stands for.
+                o.tris.push(m.triangle(i).map(|p| origin + to_d(p)));
                 o.mesh_of.push(mi as u32);
             }
         }

@@ -191,9 +191,24 @@ pub fn load_str_with_report(
             ),
         ));
     }
-    let mut meshes = Vec::new();
+    let mut pending = Vec::with_capacity(desc.mesh.len());
     for (i, m) in desc.mesh.iter().enumerate() {
-        mesh(&cx, base_dir, i, m, &mut meshes, &mut report)?;
+        pending.push(mesh(&cx, base_dir, i, m, &mut report)?);
+    }
+    // Vertices are stored in f32 relative to the centre of the placed geometry, so that a
+    // scene far from the world origin keeps the precision of one near it.
+    let (lo, hi) = pending.iter().map(PendingMesh::bounds).fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(a, b), (c, d)| (a.min(c), b.max(d)),
+    );
+    let origin = if lo.is_finite() && hi.is_finite() {
+        0.5 * (lo + hi)
+    } else {
+        DVec3::ZERO
+    };
+    let mut meshes = Vec::new();
+    for p in pending {
+        place(&cx, p, origin, &mut meshes, &mut report)?;
     }
     let render = render(&cx, desc.render.as_ref())?;
     for w in &report.warnings {
@@ -205,6 +220,7 @@ pub fn load_str_with_report(
             lights,
             meshes,
             render,
+            origin,
         },
         report,
     ))
@@ -496,14 +512,41 @@ struct RawMesh {
     kd: Option<[f64; 3]>,
 }
 
+/// A mesh entry read and parsed, not yet placed relative to the scene origin.
+struct PendingMesh {
+    raws: Vec<RawMesh>,
+    linear: DMat3,
+    translate: DVec3,
+    albedo: Option<[f64; 3]>,
+    span: Range<usize>,
+    ctx: String,
+}
+
+impl PendingMesh {
+    /// Bounds of the placed (transformed) finite vertices, f64.
+    fn bounds(&self) -> (DVec3, DVec3) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for r in &self.raws {
+            for p in &r.positions {
+                let q = self.linear * vec3(*p) + self.translate;
+                if q.is_finite() {
+                    lo = lo.min(q);
+                    hi = hi.max(q);
+                }
+            }
+        }
+        (lo, hi)
+    }
+}
+
 fn mesh(
     cx: &Cx,
     base_dir: &Path,
     i: usize,
     desc: &Spanned<MeshDesc>,
-    out: &mut Vec<Mesh>,
     report: &mut LoadReport,
-) -> Result<(), SceneError> {
+) -> Result<PendingMesh, SceneError> {
     let m = desc.get_ref();
     let ctx = format!("mesh {}", i + 1);
     let sources: Vec<(&str, Range<usize>)> = [
@@ -625,13 +668,40 @@ fn mesh(
         unreachable!("exactly one source was checked above")
     };
 
+    Ok(PendingMesh {
+        raws,
+        linear,
+        translate,
+        albedo,
+        span,
+        ctx,
+    })
+}
+
+/// Places a parsed mesh entry relative to the scene origin, cleans it and appends its
+/// meshes to `out`.
+fn place(
+    cx: &Cx,
+    pending: PendingMesh,
+    origin: DVec3,
+    out: &mut Vec<Mesh>,
+    report: &mut LoadReport,
+) -> Result<(), SceneError> {
+    let PendingMesh {
+        raws,
+        linear,
+        translate,
+        albedo,
+        span,
+        ctx,
+    } = pending;
     let total: usize = raws.iter().map(|r| r.indices.len()).sum();
     let first = out.len();
     for raw in raws {
         let albedo = albedo
             .or(raw.kd)
             .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
-        let (mesh, skipped, warning) = finish(raw, linear, translate, albedo);
+        let (mesh, skipped, warning) = finish(raw, linear, translate - origin, albedo);
         let where_ = format!("{}:{}", cx.file.display(), cx.location(span.start).line);
         if let Some(w) = warning {
             report

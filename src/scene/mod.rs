@@ -21,7 +21,7 @@ use crate::light::LinearLight;
 pub struct Mesh {
     /// Name for messages: the OBJ object name, the generator kind or `triangles`.
     pub name: String,
-    /// Vertex positions in world space.
+    /// Vertex positions relative to the scene's `origin`.
     pub positions: Vec<[f32; 3]>,
     /// Per-vertex shading normals (unit length), when the mesh has them.
     pub normals: Option<Vec<[f32; 3]>>,
@@ -178,9 +178,18 @@ pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// Render settings from the file.
     pub render: RenderSettings,
+    /// World position of the meshes' frame: mesh vertices are stored in f32 relative to it
+    /// (the loader puts it at the centre of the geometry), so that a scene far from the world
+    /// origin keeps its precision. Lights, camera and receivers are in world f64.
+    pub origin: DVec3,
 }
 
 impl Scene {
+    /// The world position of a stored (origin-relative) vertex.
+    pub fn world(&self, p: [f32; 3]) -> DVec3 {
+        self.origin + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+    }
+
     /// Total number of triangles over all meshes.
     pub fn triangle_count(&self) -> usize {
         self.meshes.iter().map(Mesh::triangle_count).sum()
@@ -192,7 +201,7 @@ impl Scene {
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for m in &self.meshes {
             for p in &m.positions {
-                let p = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                let p = self.origin + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
                 lo = lo.min(p);
                 hi = hi.max(p);
             }

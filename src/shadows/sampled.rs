@@ -42,20 +42,24 @@ struct Pending {
 }
 
 /// E_N and the visible fraction for every receiver and light.
+///
+/// `origin` is the scene origin that Embree's f32 coordinates are relative to.
 pub fn shade(
     scene: &EmbreeScene,
+    origin: DVec3,
     lights: &[LinearLight],
     receivers: &[Receiver],
     samples: u32,
     sampling: Sampling,
 ) -> ShadowResult {
-    shade_at(scene, lights, receivers, None, samples, sampling)
+    shade_at(scene, origin, lights, receivers, None, samples, sampling)
 }
 
 /// As `shade`, with the irradiance kernel evaluated at `kernel_x[i]` instead of at the
 /// receiver's (offset) position, which remains the shadow rays' origin.
 pub fn shade_at(
     scene: &EmbreeScene,
+    origin: DVec3,
     lights: &[LinearLight],
     receivers: &[Receiver],
     kernel_x: Option<&[DVec3]>,
@@ -93,7 +97,7 @@ pub fn shade_at(
                         let slot = (i * nl + li) as u32;
                         let scale = l.intensity * l.length() / n as f64;
                         let h = distance_to_line(l, kx);
-                        let org = r.x.as_vec3().to_array();
+                        let org = (r.x - origin).as_vec3().to_array();
                         for k in 0..n {
                             let p = l.point(sample_param(sampling, r.key, li, k, n));
                             let w = p - kx;
