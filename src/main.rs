@@ -12,6 +12,7 @@ use penumbra::rob::RobOptions;
 use penumbra::scene::overrides::Overrides;
 use penumbra::scene::{self, Sampling, ShadowMode};
 use penumbra::shadows::Accel;
+use penumbra::shadows::AccelOptions;
 
 #[derive(Parser)]
 #[command(
@@ -45,10 +46,14 @@ struct ShadowArgs {
     /// Sample placement for sampled shadows: stratified, regular or random.
     #[arg(long, value_parser = parse_sampling)]
     sampling: Option<Sampling>,
-    /// Candidate selection of the analytic clipper: rob (ray-oriented buffer) or brute
-    /// (every triangle; the reference).
+    /// Candidate selection of the analytic clipper: rob (the ray-oriented buffer),
+    /// lightbuffer (sectors only), grid (uniform 3D grid), combined (light buffer and grid)
+    /// or brute (every triangle; the reference). All give the same shadows.
     #[arg(long, default_value = "rob")]
     method: Accel,
+    /// Voxels per axis of the 3D grid (methods grid and combined), 1 to 512.
+    #[arg(long, default_value_t = 50)]
+    grid: u32,
     /// Buffer sectors (theta resolution). Default: the scene's (720).
     #[arg(long)]
     sectors: Option<u32>,
@@ -170,13 +175,16 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         "--exposure {}: expected a finite number",
         a.exposure
     );
-    let rob = RobOptions {
-        sectors: sc.render.sectors,
-        bands: sc.render.bands,
-        cull: !a.no_cull,
-        outside: vec![sc.camera.eye],
+    let opts = AccelOptions {
+        rob: RobOptions {
+            sectors: sc.render.sectors,
+            bands: sc.render.bands,
+            cull: !a.no_cull,
+            outside: vec![sc.camera.eye],
+        },
+        grid: a.shadow.grid,
     };
-    let method = render::method_of(&sc.render, a.shadow.method, rob);
+    let method = render::method_of(&sc.render, a.shadow.method, opts);
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -218,11 +226,14 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
         samples: sc.render.samples,
         sampling: sc.render.sampling,
         accel: a.shadow.method,
-        rob: RobOptions {
-            sectors: sc.render.sectors,
-            bands: sc.render.bands,
-            cull: a.cull,
-            outside: vec![],
+        accel_opts: AccelOptions {
+            rob: RobOptions {
+                sectors: sc.render.sectors,
+                bands: sc.render.bands,
+                cull: a.cull,
+                outside: vec![],
+            },
+            grid: a.shadow.grid,
         },
         offset: a.offset,
     };

@@ -11,9 +11,9 @@ use std::path::Path;
 use glam::DVec3;
 
 use crate::render::{prepare, primary, RenderError};
-use crate::rob::{Occluders, RobOptions};
+use crate::rob::Occluders;
 use crate::scene::{Sampling, Scene};
-use crate::shadows::{analytic, sampled, Accel, Receiver};
+use crate::shadows::{analytic, sampled, Accel, AccelOptions, Receiver};
 
 /// A malformed points file.
 #[derive(Debug, thiserror::Error)]
@@ -119,8 +119,8 @@ pub struct ProbeOptions {
     pub sampling: Sampling,
     /// Candidate selection (analytic).
     pub accel: Accel,
-    /// Buffer resolution (analytic).
-    pub rob: RobOptions,
+    /// Structure resolution (analytic).
+    pub accel_opts: AccelOptions,
     /// Move each point by exactly this distance along its normal; None applies the
     /// renderer's receiver offset.
     pub offset: Option<f64>,
@@ -153,7 +153,9 @@ pub fn probe(
     let mut csv = String::from("point,light,irradiance,visible_fraction,intervals\n");
     if opts.analytic {
         let occ = Occluders::from_scene(scene);
-        let lights = analytic::AnalyticLights::build(&scene.lights, &occ, opts.accel, &opts.rob);
+        let lights =
+            analytic::AnalyticLights::build(&scene.lights, &occ, opts.accel, &opts.accel_opts)
+                .map_err(RenderError::from)?;
         let mut scratch = Vec::new();
         let mut c = Default::default();
         for (i, (p, r)) in points.iter().zip(&receivers).enumerate() {

@@ -10,10 +10,11 @@ pub mod primary;
 
 use std::time::Instant;
 
+use crate::conventional::ResolutionError;
 use crate::embree::{self, EmbreeError};
-use crate::rob::{Occluders, RobOptions};
+use crate::rob::Occluders;
 use crate::scene::{RenderSettings, Scene, ShadowMode};
-use crate::shadows::{analytic, sampled, Accel, Method, ShadowResult};
+use crate::shadows::{analytic, sampled, Accel, AccelOptions, Method, ShadowResult};
 
 pub use output::{Frame, OutputError};
 pub use primary::GBuffer;
@@ -53,25 +54,25 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
 }
 
 /// The shadow method that render settings describe.
-pub fn method_of(settings: &RenderSettings, accel: Accel, rob: RobOptions) -> Method {
+pub fn method_of(settings: &RenderSettings, accel: Accel, opts: AccelOptions) -> Method {
     match settings.shadows {
         ShadowMode::None => Method::None,
         ShadowMode::Sampled => Method::Sampled {
             samples: settings.samples,
             sampling: settings.sampling,
         },
-        ShadowMode::Analytic => Method::Analytic { accel, rob },
+        ShadowMode::Analytic => Method::Analytic { accel, opts },
     }
 }
 
-/// Runs one shadow method over the receivers of `g`.
+/// Runs one shadow method over `receivers`.
 pub fn shadow_pass(
     scene: &Scene,
     prepared: &Prepared,
     receivers: &[crate::shadows::Receiver],
     method: &Method,
-) -> ShadowResult {
-    match method {
+) -> Result<ShadowResult, RenderError> {
+    Ok(match method {
         Method::None => analytic::unoccluded(&scene.lights, receivers),
         Method::Sampled { samples, sampling } => sampled::shade(
             &prepared.embree,
@@ -81,12 +82,12 @@ pub fn shadow_pass(
             *samples,
             *sampling,
         ),
-        Method::Analytic { accel, rob } => {
+        Method::Analytic { accel, opts } => {
             let occ = Occluders::from_scene(scene);
-            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, rob)
+            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, opts)?
                 .shade(receivers, false)
         }
-    }
+    })
 }
 
 /// Lambert shading: radiance = albedo / pi * sum over lights of colour * E, plus albedo *
@@ -237,6 +238,9 @@ pub enum RenderError {
     /// Embree refused the scene.
     #[error("embree: {0}")]
     Embree(#[from] EmbreeError),
+    /// A candidate-selection structure's resolution is out of range.
+    #[error(transparent)]
+    Resolution(#[from] ResolutionError),
 }
 
 /// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
@@ -253,7 +257,7 @@ pub fn render(
     let primary_s = t.elapsed().as_secs_f64();
     let (receivers, index) = g.receivers();
     let t = Instant::now();
-    let shadows = shadow_pass(scene, &prepared, &receivers, method);
+    let shadows = shadow_pass(scene, &prepared, &receivers, method)?;
     let shadow_total = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let frame = shade(scene, &g, &index, &shadows);

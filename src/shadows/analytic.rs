@@ -6,9 +6,10 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Accel, Receiver, ShadowResult, ShadowStats};
+use super::{Accel, AccelOptions, Receiver, ShadowResult, ShadowStats};
+use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LinearLight};
-use crate::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions, VisibleSet};
+use crate::rob::{Brute, Occluders, QueryCounters, Rob, VisibleSet};
 
 /// Receivers per parallel work item: large enough to amortise scheduling, small enough to
 /// balance the load.
@@ -28,26 +29,30 @@ impl<'a> AnalyticLights<'a> {
         lights: &'a [LinearLight],
         occ: &Occluders,
         accel: Accel,
-        opts: &RobOptions,
-    ) -> Self {
+        opts: &AccelOptions,
+    ) -> Result<Self, ResolutionError> {
         let t = Instant::now();
-        let clippers = lights
-            .iter()
-            .map(|l| -> Option<Box<dyn VisibleSet + Send + 'a>> {
-                if occ.is_empty() {
-                    return None;
-                }
-                Some(match accel {
-                    Accel::Rob => Box::new(Rob::build(l, occ, opts)),
-                    Accel::Brute => Box::new(Brute::new(l, occ)),
-                })
-            })
-            .collect();
-        AnalyticLights {
+        let mut clippers: Vec<Option<Box<dyn VisibleSet + Send + 'a>>> =
+            Vec::with_capacity(lights.len());
+        for l in lights {
+            if occ.is_empty() {
+                clippers.push(None);
+                continue;
+            }
+            let (n, g) = (opts.rob.sectors, opts.grid);
+            clippers.push(Some(match accel {
+                Accel::Rob => Box::new(Rob::build(l, occ, &opts.rob)),
+                Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
+                Accel::Grid => Box::new(Grid::build(l, occ, g)?),
+                Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
+                Accel::Brute => Box::new(Brute::new(l, occ)),
+            }));
+        }
+        Ok(AnalyticLights {
             lights,
             clippers,
             build_s: t.elapsed().as_secs_f64(),
-        }
+        })
     }
 
     /// Visible intervals of light `li` from world point x.

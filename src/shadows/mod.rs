@@ -27,19 +27,66 @@ pub struct Receiver {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Accel {
-    /// The ray-oriented buffer.
+    /// The ray-oriented buffer (sectors x bands).
     Rob,
+    /// The light buffer: sectors only (Poulin and Amanatides 1990).
+    LightBuffer,
+    /// A uniform 3D grid with the light triangle scan-converted through it.
+    Grid,
+    /// The triangles common to the light buffer's and the grid's candidates.
+    Combined,
     /// Every triangle, no structure.
     Brute,
+}
+
+impl Accel {
+    /// Every method, in report order.
+    pub const ALL: [Accel; 5] = [
+        Accel::Rob,
+        Accel::LightBuffer,
+        Accel::Grid,
+        Accel::Combined,
+        Accel::Brute,
+    ];
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Accel::Rob => "rob",
+            Accel::LightBuffer => "lightbuffer",
+            Accel::Grid => "grid",
+            Accel::Combined => "combined",
+            Accel::Brute => "brute",
+        }
+    }
 }
 
 impl std::str::FromStr for Accel {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "rob" => Ok(Accel::Rob),
-            "brute" => Ok(Accel::Brute),
-            _ => Err(format!("unknown method `{s}`: expected rob or brute")),
+        Accel::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined or brute")
+            })
+    }
+}
+
+/// Resolution of the candidate-selection structures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AccelOptions {
+    /// The buffer's sectors, bands and culling; the light buffer uses `sectors` too.
+    pub rob: RobOptions,
+    /// Voxels per axis of the 3D grid (grid and combined).
+    pub grid: u32,
+}
+
+impl Default for AccelOptions {
+    fn default() -> Self {
+        AccelOptions {
+            rob: RobOptions::default(),
+            grid: 50,
         }
     }
 }
@@ -60,8 +107,8 @@ pub enum Method {
     Analytic {
         /// The clipper's candidate selection.
         accel: Accel,
-        /// Buffer resolution and culling (for `Accel::Rob`).
-        rob: RobOptions,
+        /// Its resolution.
+        opts: AccelOptions,
     },
 }
 

@@ -5,9 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use penumbra::render::{self, primary, Frame, GBuffer, Prepared};
-use penumbra::rob::RobOptions;
 use penumbra::scene::{self, Sampling, Scene};
-use penumbra::shadows::{Accel, Method, Receiver, ShadowResult};
+use penumbra::shadows::{Accel, AccelOptions, Method, Receiver, ShadowResult};
 
 /// The repository root.
 pub fn repo() -> PathBuf {
@@ -46,7 +45,7 @@ impl Setup {
     }
 
     pub fn run(&self, m: &Method) -> ShadowResult {
-        render::shadow_pass(&self.scene, &self.prepared, &self.receivers, m)
+        render::shadow_pass(&self.scene, &self.prepared, &self.receivers, m).unwrap()
     }
 
     pub fn image(&self, r: &ShadowResult) -> Frame {
@@ -91,7 +90,7 @@ impl Setup {
 pub fn analytic() -> Method {
     Method::Analytic {
         accel: Accel::Rob,
-        rob: RobOptions::default(),
+        opts: AccelOptions::default(),
     }
 }
 
