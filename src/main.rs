@@ -37,7 +37,7 @@ enum Command {
 #[derive(Args, Clone)]
 struct ShadowArgs {
     /// Shadow method: none, sampled (Embree shadow rays) or analytic (exact). Default: the
-    /// scene's [render] shadows.
+    /// scene's [render] shadows for render, analytic for probe.
     #[arg(long, value_parser = parse_shadows)]
     shadows: Option<ShadowMode>,
     /// Samples per light for sampled shadows (1 to 2^20). Default: the scene's.
@@ -222,7 +222,7 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
         anyhow::ensure!(d.is_finite(), "--offset {d}: expected a finite distance");
     }
     let opts = ProbeOptions {
-        analytic: a.shadow.shadows != Some(ShadowMode::Sampled),
+        shadows: a.shadow.shadows.unwrap_or(ShadowMode::Analytic),
         samples: sc.render.samples,
         sampling: sc.render.sampling,
         accel: a.shadow.method,

@@ -12,7 +12,7 @@ use glam::DVec3;
 
 use crate::render::{prepare, primary, RenderError};
 use crate::rob::Occluders;
-use crate::scene::{Sampling, Scene};
+use crate::scene::{Sampling, Scene, ShadowMode};
 use crate::shadows::{analytic, sampled, Accel, AccelOptions, Receiver};
 
 /// A malformed points file.
@@ -111,8 +111,8 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<ProbePoint>, ProbeErr
 /// How the probe computes shadows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProbeOptions {
-    /// Analytic (true) or Embree-sampled (false).
-    pub analytic: bool,
+    /// none (no occlusion), sampled (Embree) or analytic.
+    pub shadows: ShadowMode,
     /// Samples per light (sampled).
     pub samples: u32,
     /// Placement (sampled).
@@ -151,8 +151,12 @@ pub fn probe(
     // point as given.
     let nl = scene.lights.len();
     let mut csv = String::from("point,light,irradiance,visible_fraction,intervals\n");
-    if opts.analytic {
-        let occ = Occluders::from_scene(scene);
+    if opts.shadows != ShadowMode::Sampled {
+        let occ = if opts.shadows == ShadowMode::None {
+            Occluders::default()
+        } else {
+            Occluders::from_scene(scene)
+        };
         let lights =
             analytic::AnalyticLights::build(&scene.lights, &occ, opts.accel, &opts.accel_opts)
                 .map_err(RenderError::from)?;

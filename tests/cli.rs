@@ -1,0 +1,327 @@
+//! The command line end to end: the README's first command, `--help`, determinism across
+//! thread counts, and the probe's output format.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_penumbra"))
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("penumbra-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn render(args: &[&str], out: &Path) {
+    let o = bin()
+        .arg("render")
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .arg("--quiet")
+        .current_dir(common::repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn luminance(p: &Path) -> Vec<f32> {
+    let img = image::open(p).unwrap().to_rgb8();
+    img.pixels()
+        .map(|p| 0.2126 * p[0] as f32 + 0.7152 * p[1] as f32 + 0.0722 * p[2] as f32)
+        .collect()
+}
+
+/// The README's first command renders the teapot scene with the grid's shadow visible
+/// (sampled mode): compared with the unshadowed render, a good share of the pixels is
+/// clearly darker.
+#[test]
+fn readme_render_shows_the_grid_shadow() {
+    let d = out_dir("readme");
+    let (shadowed, lit) = (d.join("teapot.png"), d.join("lit.png"));
+    render(
+        &[
+            "scenes/teapot-grid.toml",
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ],
+        &shadowed,
+    );
+    render(
+        &[
+            "scenes/teapot-grid.toml",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--shadows",
+            "none",
+        ],
+        &lit,
+    );
+    let (s, l) = (luminance(&shadowed), luminance(&lit));
+    let darker = s.iter().zip(&l).filter(|(s, l)| **s < 0.8 * **l).count();
+    // The grid's bars cover roughly a quarter of the base plane's shadow; the teapot's
+    // shadow adds more. 10% of the image is a conservative floor.
+    assert!(
+        darker * 10 > s.len(),
+        "only {darker} of {} pixels in shadow",
+        s.len()
+    );
+}
+
+/// Same scene and flags give the same bytes whatever the thread count.
+#[test]
+fn output_is_independent_of_thread_count() {
+    let d = out_dir("threads");
+    for mode in ["sampled", "analytic"] {
+        let mut files = vec![];
+        for t in ["1", "2", "3"] {
+            let f = d.join(format!("{mode}-{t}.png"));
+            render(
+                &[
+                    "scenes/airplane-blocks.toml",
+                    "--width",
+                    "96",
+                    "--height",
+                    "72",
+                    "--spp",
+                    "2",
+                    "--shadows",
+                    mode,
+                    "--threads",
+                    t,
+                ],
+                &f,
+            );
+            files.push(std::fs::read(&f).unwrap());
+        }
+        assert!(
+            files.windows(2).all(|w| w[0] == w[1]),
+            "{mode}: images differ"
+        );
+    }
+}
+
+/// `render --help` documents every option: each option line carries a description.
+#[test]
+fn render_help_documents_every_option() {
+    let o = bin().args(["render", "--help"]).output().unwrap();
+    let help = String::from_utf8(o.stdout).unwrap();
+    let expected = [
+        "--output",
+        "--shadows",
+        "--samples",
+        "--sampling",
+        "--method",
+        "--grid",
+        "--sectors",
+        "--bands",
+        "--spp",
+        "--width",
+        "--height",
+        "--exposure",
+        "--threads",
+        "--no-cull",
+        "--quiet",
+        "--help",
+    ];
+    for flag in expected {
+        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
+    }
+    for line in help.lines().filter(|l| l.trim_start().starts_with('-')) {
+        // `  -o, --output <OUTPUT>      Output image: ...`: after the flag and its value
+        // name there must be words.
+        let t = line.trim_start();
+        let rest = t.split("  ").skip(1).map(str::trim).find(|s| !s.is_empty());
+        assert!(
+            rest.is_some_and(|r| r.len() >= 8),
+            "undocumented option: {line}"
+        );
+    }
+}
+
+fn probe(args: &[&str]) -> String {
+    let o = bin()
+        .arg("probe")
+        .args(args)
+        .current_dir(common::repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn points_file() -> PathBuf {
+    // A row of points on the base plane of teapot-grid, through the grid's shadow and
+    // the teapot's, normal up; and one under the teapot's body (in its shadow).
+    let mut s = String::from("x,y,z,nx,ny,nz\n");
+    for i in 0..40 {
+        let x = -1.5 + 3.0 * i as f64 / 39.0;
+        s += &format!("{x},{},0,0,0,1\n", 0.3 * x);
+    }
+    s += "0.05,0.02,0,0,0,1\n";
+    common::temp_file("probe", "points.csv", &s)
+}
+
+fn rows(csv: &str) -> Vec<Vec<String>> {
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+fn parse_intervals(s: &str) -> Vec<[f64; 2]> {
+    if s.is_empty() {
+        return vec![];
+    }
+    s.split(';')
+        .map(|iv| {
+            let (a, b) = iv.split_once(':').unwrap();
+            [a.parse().unwrap(), b.parse().unwrap()]
+        })
+        .collect()
+}
+
+#[test]
+fn probe_format_and_methods_agree() {
+    let pts = points_file();
+    let pts = pts.to_str().unwrap();
+    let rob = probe(&["scenes/teapot-grid.toml", "--points", pts]);
+    assert!(rob.starts_with("point,light,irradiance,visible_fraction,intervals\n"));
+    let rob_rows = rows(&rob);
+    assert_eq!(rob_rows.len(), 41);
+    let mut partial = 0;
+    for r in &rob_rows {
+        assert_eq!(r.len(), 5, "{r:?}");
+        let e: f64 = r[2].parse().unwrap();
+        let f: f64 = r[3].parse().unwrap();
+        assert!(e.is_finite() && e >= 0.0 && (0.0..=1.0).contains(&f));
+        let iv = parse_intervals(&r[4]);
+        let len: f64 = iv.iter().map(|i| i[1] - i[0]).sum();
+        // visible_fraction is the measure of the intervals (17 significant digits).
+        assert!((len - f).abs() < 1e-15, "{r:?}");
+        if f > 0.0 && f < 1.0 {
+            partial += 1;
+        }
+    }
+    assert!(partial >= 5, "the row should cross penumbrae: {partial}");
+    // The point under the teapot is fully shadowed.
+    assert_eq!(rob_rows[40][3].parse::<f64>().unwrap(), 0.0);
+    for m in ["brute", "lightbuffer", "grid", "combined"] {
+        let other = rows(&probe(&[
+            "scenes/teapot-grid.toml",
+            "--points",
+            pts,
+            "--method",
+            m,
+        ]));
+        for (a, b) in rob_rows.iter().zip(&other) {
+            let (ia, ib) = (parse_intervals(&a[4]), parse_intervals(&b[4]));
+            assert_eq!(ia.len(), ib.len(), "{m}: {a:?} vs {b:?}");
+            for (x, y) in ia.iter().zip(&ib) {
+                // 1e-9 in the light parameter, the oracle tests' bound.
+                assert!(
+                    (x[0] - y[0]).abs() < 1e-9 && (x[1] - y[1]).abs() < 1e-9,
+                    "{m}: {a:?} vs {b:?}"
+                );
+            }
+        }
+    }
+    // Sampled at 4096 stratified samples: the irradiance agrees with the analytic one to
+    // the jittered-sampling error, ~ (number of visibility steps) / N of the lit value.
+    let smp = rows(&probe(&[
+        "scenes/teapot-grid.toml",
+        "--points",
+        pts,
+        "--shadows",
+        "sampled",
+        "--samples",
+        "4096",
+    ]));
+    let lit = rows(&probe(&[
+        "scenes/teapot-grid.toml",
+        "--points",
+        pts,
+        "--shadows",
+        "none",
+    ]));
+    for ((a, s), l) in rob_rows.iter().zip(&smp).zip(&lit) {
+        let (ea, es, el): (f64, f64, f64) = (
+            a[2].parse().unwrap(),
+            s[2].parse().unwrap(),
+            l[2].parse().unwrap(),
+        );
+        assert!(s[4].is_empty());
+        assert!(
+            (ea - es).abs() <= 2e-3 * el + 1e-12,
+            "analytic {ea} sampled {es} lit {el}"
+        );
+    }
+}
+
+#[test]
+fn probe_offset_moves_the_visibility_point() {
+    // A point 0.5 above the floor under the grid, normal up: moved 1.5 up it sits above the
+    // grid and sees the whole light; with offset 0 the grid hides part of it.
+    let s = "x,y,z,nx,ny,nz\n0.5,0.5,0.5,0,0,1\n";
+    let p = common::temp_file("probe-offset", "p.csv", s);
+    let p = p.to_str().unwrap();
+    let far = rows(&probe(&[
+        "scenes/teapot-grid.toml",
+        "--points",
+        p,
+        "--offset",
+        "1.5",
+    ]));
+    assert_eq!(far[0][3].parse::<f64>().unwrap(), 1.0, "{far:?}");
+    let zero = rows(&probe(&[
+        "scenes/teapot-grid.toml",
+        "--points",
+        p,
+        "--offset",
+        "0",
+    ]));
+    let f0: f64 = zero[0][3].parse().unwrap();
+    assert!(f0 < 1.0, "under the grid some light is hidden: {zero:?}");
+    // The kernel is evaluated at the point as given, so the unshadowed irradiance is the
+    // same for both offsets: E / visible fraction agree within the closed form's rounding
+    // where the light is whole.
+    let e_far: f64 = far[0][2].parse().unwrap();
+    let lit = rows(&probe(&[
+        "scenes/teapot-grid.toml",
+        "--points",
+        p,
+        "--shadows",
+        "none",
+    ]));
+    let e_lit: f64 = lit[0][2].parse().unwrap();
+    assert!((e_far - e_lit).abs() <= 1e-12 * e_lit, "{e_far} {e_lit}");
+}
+
+/// Every shipped scene loads without warnings.
+#[test]
+fn shipped_scenes_load() {
+    let mut n = 0;
+    for e in std::fs::read_dir(common::repo().join("scenes")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let (_, report) =
+                penumbra::scene::load::load_with_report(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                report.warnings.is_empty(),
+                "{}: {:?}",
+                p.display(),
+                report.warnings
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 2);
+}
