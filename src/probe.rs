@@ -157,9 +157,14 @@ pub fn probe(
         } else {
             Occluders::from_scene(scene)
         };
-        let lights =
-            analytic::AnalyticLights::build(&scene.lights, &occ, opts.accel, &opts.accel_opts)
-                .map_err(RenderError::from)?;
+        let lights = analytic::AnalyticLights::build(
+            &scene.lights,
+            &occ,
+            opts.accel,
+            &opts.accel_opts,
+            Some(&receivers),
+        )
+        .map_err(RenderError::from)?;
         let mut scratch = Vec::new();
         let mut c = Default::default();
         for (i, (p, r)) in points.iter().zip(&receivers).enumerate() {

@@ -99,16 +99,40 @@ fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32
         })
         .collect();
     let mut rng = Rng::new(seed ^ 0xABCD);
+    let xs: Vec<DVec3> = (0..receivers).map(|_| rand_point(&mut rng, 3.0)).collect();
+    // A buffer that fills only the cells these receivers read answers the same there.
+    let (s0, b0) = res[res.len() - 1];
+    let lazy = Rob::build_for(
+        &light,
+        &occ,
+        &RobOptions {
+            sectors: s0,
+            bands: b0,
+            ..Default::default()
+        },
+        Some(&xs),
+    );
     let (mut vb, mut vr) = (Vec::new(), Vec::new());
     let mut c = QueryCounters::default();
     let mut partial = 0;
-    for _ in 0..receivers {
-        let x = rand_point(&mut rng, 3.0);
+    for &x in &xs {
         brute.visible(x, &mut vb, &mut c);
         let m: f64 = vb.iter().map(|iv| iv[1] - iv[0]).sum();
         if m > 0.0 && m < 1.0 {
             partial += 1;
         }
+        let mut vl = Vec::new();
+        lazy.visible(x, &mut vl, &mut c);
+        let last = robs.last().map(|r| {
+            let mut v = Vec::new();
+            r.visible(x, &mut v, &mut QueryCounters::default());
+            v
+        });
+        assert_eq!(
+            Some(&vl),
+            last.as_ref(),
+            "seed {seed}: receiver-only build differs at {x}"
+        );
         for (rob, r) in robs.iter().zip(res) {
             rob.visible(x, &mut vr, &mut c);
             let d = sym_diff(&vb, &vr);

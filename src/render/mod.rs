@@ -34,6 +34,9 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
     let t = Instant::now();
     let device = embree::Device::new()?;
     let mut b = device.scene_builder()?;
+    // Embree's own default: the high-quality (SAH spatial split) build costs seconds at 10^6
+    // triangles for a few percent of tracing speed.
+    b.set_build_quality(embree::BuildQuality::Medium);
     let mut geom_mesh = Vec::new();
     for (i, m) in scene.meshes.iter().enumerate() {
         if m.indices.is_empty() {
@@ -84,7 +87,7 @@ pub fn shadow_pass(
         ),
         Method::Analytic { accel, opts } => {
             let occ = Occluders::from_scene(scene);
-            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, opts)?
+            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, opts, Some(receivers))?
                 .shade(receivers, false)
         }
     })

@@ -113,29 +113,35 @@ pub struct Rob {
     frame: LightFrame,
     n: u32,
     m: u32,
-    /// Entries of cell c are cell_start[c]..cell_start[c + 1].
+    /// Entries of cell c = sector * m + band are cell_start[c]..cell_start[c + 1].
     cell_start: Vec<u32>,
-    r_min: Vec<f32>,
-    th_min: Vec<f32>,
-    th_max: Vec<f32>,
-    phi_max: Vec<f32>,
-    psi_max: Vec<f32>,
-    piece: Vec<u32>,
+    /// All cells' entries, each cell's sorted by r_min.
+    entries: Vec<Entry>,
     pieces: Vec<Piece>,
     /// Heights where the axis line meets an occluder, for receivers on the axis.
     axis_hits: Vec<f64>,
     stats: BuildStats,
 }
 
-/// One stored entry before it is placed in its cell.
+/// One stored span in one cell: its bounds as f32 rounded outward, and its piece. 24 bytes,
+/// read in order by the query's walk.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub(crate) struct Entry {
+    pub(crate) r_min: f32,
+    pub(crate) th_min: f32,
+    pub(crate) th_max: f32,
+    pub(crate) phi_max: f32,
+    pub(crate) psi_max: f32,
+    pub(crate) piece: u32,
+}
+
+/// A span before it is placed: its sector, the bands it may reach, and its entry.
 #[derive(Clone, Copy)]
-struct Entry {
-    cell: u32,
-    r_min: f32,
-    th: [f32; 2],
-    phi_max: f32,
-    psi_max: f32,
-    piece: u32,
+struct Span {
+    sector: u32,
+    bands: [u32; 2],
+    entry: Entry,
 }
 
 /// Angular widening of a sector's theta range when a span is clipped to it, so that a
@@ -143,23 +149,52 @@ struct Entry {
 const SECTOR_PAD: f64 = 1e-12;
 
 impl Rob {
-    /// Builds the buffer of `light` over `occ`.
+    /// Builds the buffer of `light` over `occ`, every cell.
     pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> Rob {
+        Self::build_for(light, occ, opts, None)
+    }
+
+    /// Builds the buffer of `light` over `occ`; with `receivers`, only the cells that one of
+    /// those world points reads are filled (a query elsewhere would see an empty cell, so
+    /// such a buffer must only be queried at those points).
+    pub fn build_for(
+        light: &LinearLight,
+        occ: &Occluders,
+        opts: &RobOptions,
+        receivers: Option<&[DVec3]>,
+    ) -> Rob {
         let start = Instant::now();
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
+        let cells = (n * m) as usize;
         let frame = LightFrame::new(light);
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
         let (tris, _src, culled) = occ.in_frame(&frame, light, cull.as_deref());
+
+        // The cells some receiver reads, and the sectors that hold one.
+        let needed: Option<Vec<bool>> = receivers.map(|rs| {
+            let mut need = vec![false; cells];
+            for &x in rs {
+                let c = Cyl::of(frame.to_frame(x));
+                if c.r > 0.0 {
+                    need[(sector_of(c.theta, n) * m + band_of(c.phi, m)) as usize] = true;
+                }
+            }
+            need
+        });
+        let sector_needed: Option<Vec<bool>> = needed.as_ref().map(|need| {
+            need.chunks(m as usize)
+                .map(|c| c.iter().any(|&b| b))
+                .collect()
+        });
 
         // Cylindrical scan-conversion, in parallel over fixed chunks of triangles so that
         // piece numbering (and so the output) does not depend on the thread count.
         const CHUNK: usize = 4096;
         struct Part {
             pieces: Vec<Piece>,
-            entries: Vec<Entry>,
+            spans: Vec<Span>,
             axis: Vec<f64>,
             edge_on: usize,
-            spans: usize,
         }
         let parts: Vec<Part> = tris
             .par_chunks(CHUNK)
@@ -167,10 +202,9 @@ impl Rob {
             .map(|(ci, chunk)| {
                 let mut part = Part {
                     pieces: Vec::with_capacity(chunk.len() * 2),
-                    entries: Vec::new(),
+                    spans: Vec::with_capacity(chunk.len() * 4),
                     axis: Vec::new(),
                     edge_on: 0,
-                    spans: 0,
                 };
                 for (k, t) in chunk.iter().enumerate() {
                     match decompose(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
@@ -183,30 +217,30 @@ impl Rob {
                     let [a, b] = p.theta;
                     let (i0, i1) = (sector_of(a, n), sector_of(b, n));
                     for i in i0..=i1 {
+                        if sector_needed.as_ref().is_some_and(|s| !s[i as usize]) {
+                            continue;
+                        }
                         let lo = (TAU * i as f64 / n as f64 - SECTOR_PAD).max(a);
                         let hi = (TAU * (i + 1) as f64 / n as f64 + SECTOR_PAD).min(b);
                         if hi < lo {
                             continue;
                         }
-                        part.spans += 1;
                         let (r_min, phi_max, psi_max) = span_bounds(p, lo, hi);
                         let phi_up = f32_up(phi_max);
                         let psi_up = f32_up(psi_max);
                         let (b0, b1) = bands_of_span(phi_up as f64, psi_up as f64, m);
-                        let e = Entry {
-                            cell: 0,
-                            r_min: f32_down(r_min).max(0.0),
-                            th: [f32_down(lo), f32_up(hi)],
-                            phi_max: phi_up,
-                            psi_max: psi_up,
-                            piece: pi as u32,
-                        };
-                        for j in b0..=b1 {
-                            part.entries.push(Entry {
-                                cell: i * m + j,
-                                ..e
-                            });
-                        }
+                        part.spans.push(Span {
+                            sector: i,
+                            bands: [b0, b1],
+                            entry: Entry {
+                                r_min: f32_down(r_min).max(0.0),
+                                th_min: f32_down(lo),
+                                th_max: f32_up(hi),
+                                phi_max: phi_up,
+                                psi_max: psi_up,
+                                piece: pi as u32,
+                            },
+                        });
                     }
                 }
                 part
@@ -215,73 +249,103 @@ impl Rob {
 
         // Concatenate in chunk order, renumbering pieces.
         let mut pieces = Vec::with_capacity(parts.iter().map(|p| p.pieces.len()).sum());
-        let mut counts = vec![0u32; (n * m) as usize + 1];
+        let mut spans = Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum());
         let mut axis_hits = Vec::new();
-        let (mut edge_on, mut spans) = (0, 0);
-        for p in &parts {
-            for e in &p.entries {
-                counts[e.cell as usize + 1] += 1;
-            }
-        }
-        for c in 1..counts.len() {
-            counts[c] += counts[c - 1];
-        }
-        let total = counts[(n * m) as usize] as usize;
-        let cell_start = counts.clone();
-        let mut fill = counts;
-        let mut slots: Vec<Entry> = Vec::with_capacity(total);
-        // SAFETY-free scatter: place into a vector of default entries.
-        slots.resize(
-            total,
-            Entry {
-                cell: 0,
-                r_min: 0.0,
-                th: [0.0; 2],
-                phi_max: 0.0,
-                psi_max: 0.0,
-                piece: 0,
-            },
-        );
+        let mut edge_on = 0;
         for p in parts {
             let base = pieces.len() as u32;
-            for e in &p.entries {
-                let at = fill[e.cell as usize] as usize;
-                fill[e.cell as usize] += 1;
-                slots[at] = Entry {
-                    piece: e.piece + base,
-                    ..*e
-                };
-            }
+            spans.extend(p.spans.iter().map(|s| {
+                let mut s = *s;
+                s.entry.piece += base;
+                s
+            }));
             pieces.extend_from_slice(&p.pieces);
             axis_hits.extend_from_slice(&p.axis);
             edge_on += p.edge_on;
-            spans += p.spans;
         }
-        // Sort each cell by r_min (ties by piece, for determinism).
-        let mut cells: Vec<&mut [Entry]> = Vec::with_capacity((n * m) as usize);
-        let mut rest = slots.as_mut_slice();
-        for c in 0..(n * m) as usize {
-            let len = (cell_start[c + 1] - cell_start[c]) as usize;
-            let (head, tail) = rest.split_at_mut(len);
-            cells.push(head);
+        // One sort of the spans by (sector, r_min, piece) orders every cell: the scatter
+        // below keeps that order. Each piece has at most one span per sector, so the key is
+        // unique and the order does not depend on the thread count.
+        spans.par_sort_unstable_by(|x, y| {
+            x.sector
+                .cmp(&y.sector)
+                .then(x.entry.r_min.total_cmp(&y.entry.r_min))
+                .then(x.entry.piece.cmp(&y.entry.piece))
+        });
+        let mut by_sector: Vec<&[Span]> = Vec::with_capacity(n as usize);
+        let mut rest = spans.as_slice();
+        for i in 0..n {
+            let k = rest.partition_point(|s| s.sector == i);
+            by_sector.push(&rest[..k]);
+            rest = &rest[k..];
+        }
+        let wanted = |cell: usize| needed.as_ref().is_none_or(|need| need[cell]);
+
+        // Count per cell, sector by sector in parallel (a sector owns m consecutive cells).
+        let mut counts = vec![0u32; cells];
+        counts
+            .par_chunks_mut(m as usize)
+            .zip(by_sector.par_iter())
+            .enumerate()
+            .for_each(|(i, (cnt, ss))| {
+                for s in ss.iter() {
+                    for j in s.bands[0]..=s.bands[1] {
+                        if wanted(i * m as usize + j as usize) {
+                            cnt[j as usize] += 1;
+                        }
+                    }
+                }
+            });
+        let mut cell_start = Vec::with_capacity(cells + 1);
+        let mut acc = 0u64;
+        cell_start.push(0u32);
+        for &c in &counts {
+            acc += c as u64;
+            // The u32 offsets address up to 2^32 entries (96 GiB of them): far beyond the
+            // machine; saturate rather than wrap if it were ever exceeded.
+            cell_start.push(acc.min(u32::MAX as u64) as u32);
+        }
+        let total = acc.min(u32::MAX as u64) as usize;
+        let cells_filled = counts.iter().filter(|&&c| c > 0).count();
+
+        // Scatter, sector by sector in parallel, each into its own range of entries.
+        let mut entries = vec![Entry::default(); total];
+        let mut slices: Vec<&mut [Entry]> = Vec::with_capacity(n as usize);
+        let mut rest = entries.as_mut_slice();
+        for i in 0..n as usize {
+            let len = (cell_start[(i + 1) * m as usize] - cell_start[i * m as usize]) as usize;
+            let (head, tail) = rest.split_at_mut(len.min(rest.len()));
+            slices.push(head);
             rest = tail;
         }
-        let cells_filled = cells.iter().filter(|c| !c.is_empty()).count();
-        cells.par_iter_mut().for_each(|c| {
-            c.sort_unstable_by(|x, y| x.r_min.total_cmp(&y.r_min).then(x.piece.cmp(&y.piece)))
-        });
+        slices
+            .par_iter_mut()
+            .zip(by_sector.par_iter())
+            .enumerate()
+            .for_each(|(i, (out, ss))| {
+                let base = cell_start[i * m as usize] as usize;
+                let mut fill: Vec<usize> = (0..m as usize)
+                    .map(|j| cell_start[i * m as usize + j] as usize - base)
+                    .collect();
+                for s in ss.iter() {
+                    for j in s.bands[0]..=s.bands[1] {
+                        if wanted(i * m as usize + j as usize) {
+                            let at = &mut fill[j as usize];
+                            if *at < out.len() {
+                                out[*at] = s.entry;
+                            }
+                            *at += 1;
+                        }
+                    }
+                }
+            });
 
         let mut rob = Rob {
             frame,
             n,
             m,
             cell_start,
-            r_min: slots.iter().map(|e| e.r_min).collect(),
-            th_min: slots.iter().map(|e| e.th[0]).collect(),
-            th_max: slots.iter().map(|e| e.th[1]).collect(),
-            phi_max: slots.iter().map(|e| e.phi_max).collect(),
-            psi_max: slots.iter().map(|e| e.psi_max).collect(),
-            piece: slots.iter().map(|e| e.piece).collect(),
+            entries,
             pieces,
             axis_hits,
             stats: BuildStats::default(),
@@ -291,7 +355,7 @@ impl Rob {
             culled,
             edge_on,
             pieces: rob.pieces.len(),
-            spans,
+            spans: spans.len(),
             entries: total,
             cells_filled,
             bytes: rob.bytes(),
@@ -302,7 +366,7 @@ impl Rob {
 
     fn bytes(&self) -> usize {
         self.cell_start.len() * 4
-            + self.r_min.len() * (5 * 4 + 4)
+            + self.entries.len() * std::mem::size_of::<Entry>()
             + self.pieces.len() * std::mem::size_of::<Piece>()
             + self.axis_hits.len() * 8
     }
@@ -375,23 +439,23 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
     );
     let (theta, phi, psi) = (cyl.theta as f32, cyl.phi, cyl.psi);
     let r_p = cyl.r;
-    for k in s..e {
+    for en in &rob.entries[s..e] {
         // Formula (1): sorted by r_min, so nothing further on can shadow P.
-        if rob.r_min[k] as f64 >= r_p {
+        if en.r_min as f64 >= r_p {
             break;
         }
         c.tested += 1;
         // Formulas (2)-(5). theta is compared in f32 against outward-rounded bounds, which
         // only admits more candidates; the exact test is the edge-pair crossing below.
-        if !(rob.th_min[k] <= theta
-            && theta <= rob.th_max[k]
-            && phi <= rob.phi_max[k] as f64
-            && psi <= rob.psi_max[k] as f64)
+        if !(en.th_min <= theta
+            && theta <= en.th_max
+            && phi <= en.phi_max as f64
+            && psi <= en.psi_max as f64)
         {
             continue;
         }
         c.passed += 1;
-        let pc = &rob.pieces[rob.piece[k] as usize];
+        let pc = &rob.pieces[en.piece as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
             if subtract(out, lo, hi) > 0.0 {
                 c.hid += 1;

@@ -212,15 +212,90 @@ pub fn span_bounds(p: &Piece, t0: f64, t1: f64) -> (f64, f64, f64) {
         l1.edge_point(p.e1[0], p.e1[1]),
     ];
     let mut r_min = f64::INFINITY;
-    let mut phi_max: f64 = 0.0;
-    let mut psi_max: f64 = 0.0;
+    let mut phi = PhiArgMax::default();
+    let mut psi = PhiArgMax::default();
     for k in 0..4 {
         let (a, b) = (c[k], c[(k + 1) % 4]);
         r_min = r_min.min(seg_r_min(a, b));
-        phi_max = phi_max.max(seg_phi_max(a, b));
-        psi_max = psi_max.max(seg_phi_max(mirror(a), mirror(b)));
+        phi.segment(a, b);
+        psi.segment(mirror(a), mirror(b));
     }
-    (r_min, phi_max, psi_max)
+    (r_min, phi.angle(), psi.angle())
+}
+
+/// The point of largest phi seen so far, compared through cos phi = (z - 1) / |X - T|
+/// (smaller cosine, larger angle) so that only the winner pays for an atan2.
+#[derive(Clone, Copy, Debug)]
+struct PhiArgMax {
+    cos: f64,
+    r2: f64,
+    dz: f64,
+}
+
+impl Default for PhiArgMax {
+    fn default() -> Self {
+        PhiArgMax {
+            cos: f64::INFINITY,
+            r2: 0.0,
+            dz: 1.0,
+        }
+    }
+}
+
+impl PhiArgMax {
+    /// Offers the point x. The apex itself (|X - T| = 0) has no angle and is skipped: the
+    /// points around it on the same boundary carry the supremum.
+    #[inline]
+    fn point(&mut self, x: DVec3) {
+        // Plain sqrt of the sum of squares (not hypot, several times slower): frame
+        // coordinates are far from overflow, and a relative error of an ulp in the cosine
+        // only reorders candidates whose angles agree to an ulp.
+        let r2 = x.x * x.x + x.y * x.y;
+        let dz = x.z - 1.0;
+        let len = (r2 + dz * dz).sqrt();
+        if len > 0.0 {
+            let cos = dz / len;
+            if cos < self.cos {
+                *self = PhiArgMax { cos, r2, dz };
+            }
+        }
+    }
+
+    /// Offers the segment a-b: its ends and its one interior critical point (seg_phi_max).
+    #[inline]
+    fn segment(&mut self, a: DVec3, b: DVec3) {
+        self.point(a);
+        self.point(b);
+        if let Some(t) = phi_critical(a, b) {
+            self.point(a + t * (b - a));
+        }
+    }
+
+    /// phi of the best point, [0, pi]; 0 when no point was offered.
+    #[inline]
+    fn angle(&self) -> f64 {
+        self.r2.sqrt().atan2(self.dz)
+    }
+}
+
+/// The parameter in (0, 1) where d(cos phi)/dt = 0 along a-b, if any (see seg_phi_max).
+#[inline]
+fn phi_critical(a: DVec3, b: DVec3) -> Option<f64> {
+    let v0 = a - DVec3::Z;
+    let d = b - a;
+    let (p, q, c, e, f) = (
+        v0.z,
+        d.z,
+        v0.length_squared(),
+        v0.dot(d),
+        d.length_squared(),
+    );
+    let den = q * e - p * f;
+    if den == 0.0 {
+        return None;
+    }
+    let t = (p * e - q * c) / den;
+    (t > 0.0 && t < 1.0).then_some(t)
 }
 
 #[inline]
@@ -237,7 +312,8 @@ pub fn seg_r_min(a: DVec3, b: DVec3) -> f64 {
     } else {
         0.0
     };
-    (a.x + t * dx).hypot(a.y + t * dy)
+    let (x, y) = (a.x + t * dx, a.y + t * dy);
+    (x * x + y * y).sqrt()
 }
 
 /// Largest phi on segment a-b: at an end, or where d(cos phi)/dt = 0. With v(t) = a - T +
@@ -272,6 +348,27 @@ mod tests {
 
     fn v(x: f64, y: f64, z: f64) -> DVec3 {
         DVec3::new(x, y, z)
+    }
+
+    #[test]
+    fn arg_max_agrees_with_seg_phi_max() {
+        let mut rng = Rng::new(12);
+        for _ in 0..500 {
+            let a = v(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let b = v(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let mut am = PhiArgMax::default();
+            am.segment(a, b);
+            // The same points compared through cosines instead of angles: equal to a few ulps.
+            assert!((am.angle() - seg_phi_max(a, b)).abs() < 1e-14);
+        }
     }
 
     #[test]

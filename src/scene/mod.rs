@@ -45,25 +45,29 @@ impl Mesh {
     /// opposite directions: a closed, consistently oriented (2-manifold) surface. Outward
     /// or inward orientation is told apart by the sign of `signed_volume`.
     pub fn is_closed_manifold(&self) -> bool {
-        use std::collections::HashMap;
         if self.indices.is_empty() {
             return false;
         }
-        // Directed edge -> count. A closed oriented surface has each directed edge once
-        // and its reverse once.
-        let mut edges: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.indices.len() * 3);
+        // Directed edges as sorted u64 keys (from << 32 | to): a closed oriented surface has
+        // each directed edge exactly once and its reverse exactly once. Sorting beats a hash
+        // map several times over at 10^6 triangles.
+        let mut edges: Vec<u64> = Vec::with_capacity(self.indices.len() * 3);
         for t in &self.indices {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
                 if a == b {
                     return false;
                 }
-                *edges.entry((a, b)).or_insert(0) += 1;
+                edges.push((a as u64) << 32 | b as u64);
             }
+        }
+        edges.sort_unstable();
+        if edges.windows(2).any(|w| w[0] == w[1]) {
+            return false;
         }
         edges
             .iter()
-            .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+            .all(|&e| edges.binary_search(&e.rotate_right(32)).is_ok())
     }
 
     /// Signed volume enclosed by the triangles (positive for outward orientation of a

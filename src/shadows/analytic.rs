@@ -24,14 +24,17 @@ pub struct AnalyticLights<'a> {
 
 impl<'a> AnalyticLights<'a> {
     /// Builds a clipper per light. A light with no occluder at all gets none: it is
-    /// unoccluded everywhere.
+    /// unoccluded everywhere. With `receivers`, the buffer fills only the cells those
+    /// points read, and must then be queried at those points only.
     pub fn build(
         lights: &'a [LinearLight],
         occ: &Occluders,
         accel: Accel,
         opts: &AccelOptions,
+        receivers: Option<&[Receiver]>,
     ) -> Result<Self, ResolutionError> {
         let t = Instant::now();
+        let points: Option<Vec<glam::DVec3>> = receivers.map(|rs| rs.iter().map(|r| r.x).collect());
         let mut clippers: Vec<Option<Box<dyn VisibleSet + Send + 'a>>> =
             Vec::with_capacity(lights.len());
         for l in lights {
@@ -41,7 +44,7 @@ impl<'a> AnalyticLights<'a> {
             }
             let (n, g) = (opts.rob.sectors, opts.grid);
             clippers.push(Some(match accel {
-                Accel::Rob => Box::new(Rob::build(l, occ, &opts.rob)),
+                Accel::Rob => Box::new(Rob::build_for(l, occ, &opts.rob, points.as_deref())),
                 Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
                 Accel::Grid => Box::new(Grid::build(l, occ, g)?),
                 Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
