@@ -226,7 +226,10 @@ impl RenderReport {
                     );
                 }
                 None if matches!(self.method, Method::Analytic { .. }) => {
-                    s += &format!("  light {}: no occluder, no buffer built\n", i + 1);
+                    s += &format!(
+                        "  light {}: no occluder can shadow a receiver; no buffer kept\n",
+                        i + 1
+                    );
                 }
                 None => {}
             }

@@ -371,6 +371,12 @@ impl Rob {
             + self.axis_hits.len() * 8
     }
 
+    /// True when no receiver it was built for can be shadowed: no entry in any cell and no
+    /// occluder on the axis.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty() && self.axis_hits.is_empty()
+    }
+
     /// Build statistics.
     pub fn stats(&self) -> &BuildStats {
         &self.stats

@@ -44,7 +44,15 @@ impl<'a> AnalyticLights<'a> {
             }
             let (n, g) = (opts.rob.sectors, opts.grid);
             clippers.push(Some(match accel {
-                Accel::Rob => Box::new(Rob::build_for(l, occ, &opts.rob, points.as_deref())),
+                Accel::Rob => {
+                    let rob = Rob::build_for(l, occ, &opts.rob, points.as_deref());
+                    // Nothing can shadow the receivers: keep no buffer at all.
+                    if rob.is_empty() {
+                        clippers.push(None);
+                        continue;
+                    }
+                    Box::new(rob)
+                }
                 Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
                 Accel::Grid => Box::new(Grid::build(l, occ, g)?),
                 Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
