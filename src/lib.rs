@@ -16,6 +16,7 @@ pub mod embree;
 pub mod light;
 pub mod probe;
 pub mod render;
+pub mod report;
 pub mod rng;
 pub mod rob;
 pub mod scene;

@@ -8,6 +8,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use penumbra::probe::{self, ProbeOptions};
 use penumbra::render::{self, Timings};
+use penumbra::report::{self, CompareOptions, Reference};
 use penumbra::rob::RobOptions;
 use penumbra::scene::overrides::Overrides;
 use penumbra::scene::{self, Sampling, ShadowMode};
@@ -30,6 +31,62 @@ enum Command {
     Render(RenderArgs),
     /// Shadow queries at the receiver points of a CSV file; CSV on stdout.
     Probe(ProbeArgs),
+    /// Analytic against sampled shadows over one shared primary pass: error against run
+    /// time, as compare.csv, compare.json, a plot, the images and report.html.
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// The scene file (TOML).
+    scene: PathBuf,
+    /// Samples per light of the sampled runs, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,2,4,8,16,32,64,128,256,512,1024"
+    )]
+    samples: Vec<u32>,
+    /// Sampling strategies of the sampled runs, comma-separated: stratified, regular,
+    /// random.
+    #[arg(long, value_delimiter = ',', value_parser = parse_sampling, default_value = "stratified,regular,random")]
+    sampling: Vec<Sampling>,
+    /// Runs per configuration; the report gives median times.
+    #[arg(long, default_value_t = 3)]
+    repeat: u32,
+    /// Reference image: analytic, or sampled:N (stratified, N samples per light).
+    #[arg(long, default_value = "analytic")]
+    reference: Reference,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "compare")]
+    out: PathBuf,
+    /// Candidate selection of the analytic clipper: rob or brute.
+    #[arg(long, default_value = "rob")]
+    method: Accel,
+    /// Buffer sectors. Default: the scene's.
+    #[arg(long)]
+    sectors: Option<u32>,
+    /// Buffer bands. Default: the scene's.
+    #[arg(long)]
+    bands: Option<u32>,
+    /// Primary samples per pixel. Default: the scene's.
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Image width in pixels (overrides the scene's camera).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (overrides the scene's camera).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Disable back-face culling of closed meshes in the buffer.
+    #[arg(long)]
+    no_cull: bool,
+    /// No progress bars.
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 /// Options shared by commands that compute shadows.
@@ -231,12 +288,73 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
+    threads(a.threads)?;
+    let mut sc = scene::load(&a.scene)?;
+    let o = Overrides {
+        spp: a.spp,
+        width: a.width,
+        height: a.height,
+        sectors: a.sectors,
+        bands: a.bands,
+        ..Default::default()
+    };
+    o.apply(&mut sc)?;
+    anyhow::ensure!(a.repeat >= 1, "--repeat {}: expected at least 1", a.repeat);
+    for &n in &a.samples {
+        anyhow::ensure!(
+            (1..=scene::load::MAX_SAMPLES).contains(&n),
+            "--samples {n}: expected whole numbers from 1 to {}",
+            scene::load::MAX_SAMPLES
+        );
+    }
+    let opts = CompareOptions {
+        samples: a.samples,
+        strategies: a.sampling,
+        repeat: a.repeat,
+        reference: a.reference,
+        accel: a.method,
+        cull: !a.no_cull,
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+    };
+    // One bar per stage, replaced when the stage changes.
+    let bar = std::sync::Mutex::new((String::new(), indicatif::ProgressBar::hidden()));
+    let style = indicatif::ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let quiet = a.quiet;
+    let progress = |stage: &str, done: u64, total: u64| {
+        if quiet {
+            return;
+        }
+        let Ok(mut b) = bar.lock() else { return };
+        if b.0 != stage {
+            b.1.finish_and_clear();
+            let nb = indicatif::ProgressBar::new(total);
+            nb.set_style(style.clone());
+            nb.set_message(stage.to_string());
+            *b = (stage.to_string(), nb);
+        }
+        b.1.set_position(done);
+    };
+    let result = report::compare(&sc, &opts, &progress)
+        .with_context(|| format!("{}: comparison failed", a.scene.display()))?;
+    if let Ok(b) = bar.lock() {
+        b.1.finish_and_clear();
+    }
+    report::write_report(&result, &a.out)
+        .with_context(|| format!("cannot write the report into {}", a.out.display()))?;
+    eprint!("{}", report::summary(&result));
+    eprintln!("  wrote {}", a.out.join("report.html").display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),
+        Command::Compare(a) => run_compare(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

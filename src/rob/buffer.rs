@@ -327,6 +327,42 @@ impl Rob {
     }
 }
 
+impl Rob {
+    /// Candidate selection alone, for timing (`penumbra compare` splits query time into
+    /// selection and clipping): the same walk of x's cell as `visible` (formula (1) ends
+    /// it, formulas (2)-(5) filter it), counting the entries that pass, with no clipping.
+    /// It walks the whole list, whereas `visible` stops once the light is fully hidden, so
+    /// in umbra it does at least the selection work of the real query. Returns the count,
+    /// which equals `QueryCounters::passed` of a `visible` call that never ends early.
+    pub fn select_only(&self, x: DVec3) -> usize {
+        let p = self.frame.to_frame(x);
+        if LightPlane::of(p).is_none() {
+            return self.axis_hits.len();
+        }
+        let cyl = Cyl::of(p);
+        let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
+        let (s, e) = (
+            self.cell_start[cell] as usize,
+            self.cell_start[cell + 1] as usize,
+        );
+        let (theta, phi, psi) = (cyl.theta as f32, cyl.phi, cyl.psi);
+        let mut passed = 0;
+        for k in s..e {
+            if self.r_min[k] as f64 >= cyl.r {
+                break;
+            }
+            if self.th_min[k] <= theta
+                && theta <= self.th_max[k]
+                && phi <= self.phi_max[k] as f64
+                && psi <= self.psi_max[k] as f64
+            {
+                passed += 1;
+            }
+        }
+        passed
+    }
+}
+
 /// Frame z intervals to light parameter s = (z + 1) / 2.
 pub(crate) fn to_light_parameter(v: &mut [[f64; 2]]) {
     for iv in v.iter_mut() {

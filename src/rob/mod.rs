@@ -32,6 +32,13 @@ pub trait VisibleSet: Sync {
 
     /// Short name for reports (`rob`, `brute`, ...).
     fn name(&self) -> &'static str;
+
+    /// Candidate selection alone, without clipping, for timing: the number of candidates
+    /// selected for x. A structure without a selection step (brute force clips every
+    /// triangle) does nothing and returns 0.
+    fn select_only(&self, _x: DVec3) -> usize {
+        0
+    }
 }
 
 impl VisibleSet for Rob {
@@ -43,6 +50,9 @@ impl VisibleSet for Rob {
     }
     fn name(&self) -> &'static str {
         "rob"
+    }
+    fn select_only(&self, x: DVec3) -> usize {
+        Rob::select_only(self, x)
     }
 }
 

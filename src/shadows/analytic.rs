@@ -50,6 +50,42 @@ impl<'a> AnalyticLights<'a> {
         }
     }
 
+    /// Builds a clipper per light over that light's own occluders `occ[li]` (a subset of
+    /// the scene that can shadow it, see `report::compare`); a light whose set is empty
+    /// gets none (`ShadowStats::builds[li]` is None) and is unoccluded everywhere.
+    pub fn build_each(
+        lights: &'a [LinearLight],
+        occ: &[Occluders],
+        accel: Accel,
+        opts: &RobOptions,
+    ) -> Self {
+        let t = Instant::now();
+        let clippers = lights
+            .iter()
+            .zip(occ)
+            .map(|(l, occ)| -> Option<Box<dyn VisibleSet + Send + 'a>> {
+                if occ.is_empty() {
+                    return None;
+                }
+                Some(match accel {
+                    Accel::Rob => Box::new(Rob::build(l, occ, opts)),
+                    Accel::Brute => Box::new(Brute::new(l, occ)),
+                })
+            })
+            .collect();
+        AnalyticLights {
+            lights,
+            clippers,
+            build_s: t.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Candidate selection alone for light `li` at x (see `VisibleSet::select_only`); 0
+    /// for a light without a clipper.
+    pub fn select_only(&self, li: usize, x: glam::DVec3) -> usize {
+        self.clippers[li].as_ref().map_or(0, |c| c.select_only(x))
+    }
+
     /// Visible intervals of light `li` from world point x.
     pub fn visible(
         &self,

@@ -1,0 +1,670 @@
+//! The comparison itself: one primary pass, then the analytic shadows and every sampled
+//! configuration over the same receivers, each timed by phase and measured against a
+//! reference image.
+//!
+//! Phases and how they are timed (each the median of `repeat` runs in this process, on
+//! the same thread pool):
+//! - analytic: `build_s` is the buffer build (all lights). The per-receiver query is
+//!   split by running it three ways: the full pass (queries and closed-form integration,
+//!   `AnalyticLights::shade`), a query-only pass (`visible` for every receiver and light,
+//!   no integration) and a selection-only pass (`Rob::select_only`: the walk of the cell
+//!   with the five formulas, no clipping). Then `select_s` = selection-only time,
+//!   `clip_s` = query-only − selection-only, and `shade_s` = (full − query-only) +
+//!   Lambert shading, each difference clamped at 0 (timer noise can make it negative;
+//!   the selection pass also walks cells in umbra that the real query leaves early).
+//! - sampled: `rays_s` is the shadow-ray pass (building the rays, tracing them as
+//!   Embree streams, summing), `shade_s` the Lambert shading.
+//! - `shadow_s` is the sum of the phases of one run (median over the repeats of that sum),
+//!   the time that differs between the methods. Primary visibility is shared and not
+//!   counted.
+//!
+//! Errors are computed on the final linear-radiance images, per colour channel: RMSE and
+//! mean absolute error average over all pixels and the three channels, the maximum is over
+//! both, and PSNR is 20 log10(peak / RMSE) with peak the largest reference value of any
+//! channel. Penumbra pixels are those where, for some pixel sample that hit a surface and
+//! some light, the reference's visible fraction f is strictly inside (0, 1): with an
+//! analytic reference `tol < f < 1 - tol` with tol = 1e-9 (an exact fraction carries
+//! rounding of a few ulps of the light parameter; 1e-9 is far above that and far below
+//! any penumbra a 1024-sample run could resolve), with a sampled reference 0 < f < 1
+//! (its fractions are ratios of counts, exact).
+
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::ReportError;
+use crate::light::LinearLight;
+use crate::render::{self, primary, Frame, GBuffer};
+use crate::rob::{Occluders, QueryCounters, RobOptions};
+use crate::scene::{Mesh, Sampling, Scene};
+use crate::shadows::analytic::AnalyticLights;
+use crate::shadows::{Accel, Method, Receiver, ShadowResult, ShadowStats};
+
+/// What the comparison is measured against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reference {
+    /// The analytic render itself (its own error is then zero).
+    Analytic,
+    /// A stratified sampled render with this many samples per light: an independent
+    /// estimate against which the analytic result's own error is measured.
+    Sampled(u32),
+}
+
+impl std::str::FromStr for Reference {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "analytic" {
+            return Ok(Reference::Analytic);
+        }
+        if let Some(n) = s.strip_prefix("sampled:") {
+            return match n.parse::<u32>() {
+                Ok(n) if (1..=crate::scene::load::MAX_SAMPLES).contains(&n) => {
+                    Ok(Reference::Sampled(n))
+                }
+                _ => Err(format!(
+                    "`{s}`: expected sampled:N with N a whole number from 1 to {}",
+                    crate::scene::load::MAX_SAMPLES
+                )),
+            };
+        }
+        Err(format!("`{s}`: expected analytic or sampled:N"))
+    }
+}
+
+impl std::fmt::Display for Reference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reference::Analytic => write!(f, "analytic"),
+            Reference::Sampled(n) => write!(f, "sampled:{n} (stratified)"),
+        }
+    }
+}
+
+/// The name of a sampling strategy, as on the command line.
+pub fn sampling_name(s: Sampling) -> &'static str {
+    match s {
+        Sampling::Stratified => "stratified",
+        Sampling::Regular => "regular",
+        Sampling::Random => "random",
+    }
+}
+
+/// What to compare.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompareOptions {
+    /// Samples per light of the sampled runs.
+    pub samples: Vec<u32>,
+    /// Sampling strategies of the sampled runs.
+    pub strategies: Vec<Sampling>,
+    /// Runs per configuration; times are medians (>= 1).
+    pub repeat: u32,
+    /// The reference image.
+    pub reference: Reference,
+    /// Candidate selection of the analytic clipper.
+    pub accel: Accel,
+    /// Back-face culling of closed meshes in the buffer (where valid, eye outside).
+    pub cull: bool,
+    /// The command line, for the report.
+    pub command_line: String,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        CompareOptions {
+            samples: (0..=10).map(|k| 1 << k).collect(),
+            strategies: vec![Sampling::Stratified, Sampling::Regular, Sampling::Random],
+            repeat: 3,
+            reference: Reference::Analytic,
+            accel: Accel::Rob,
+            cull: true,
+            command_line: String::new(),
+        }
+    }
+}
+
+/// Median seconds of each phase of one run; None where the phase does not exist for the
+/// method.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Buffer build (analytic).
+    pub build_s: Option<f64>,
+    /// Candidate selection (analytic).
+    pub select_s: Option<f64>,
+    /// Light clipping (analytic).
+    pub clip_s: Option<f64>,
+    /// Shadow rays (sampled).
+    pub rays_s: Option<f64>,
+    /// Closed-form integration and shading (analytic) or shading (sampled).
+    pub shade_s: f64,
+    /// Total shadow time: the median over repeats of the sum of the phases.
+    pub shadow_s: f64,
+}
+
+/// Error of an image against the reference, in linear radiance.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ErrorStats {
+    /// Root mean square error.
+    pub rmse: f64,
+    /// Mean absolute error.
+    pub mean_abs: f64,
+    /// Largest absolute error.
+    pub max_abs: f64,
+}
+
+/// One run: the analytic render or one sampled configuration.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// `analytic` or `sampled`.
+    pub method: &'static str,
+    /// Sampling strategy (sampled runs).
+    pub strategy: Option<Sampling>,
+    /// Samples per light (sampled runs).
+    pub samples: Option<u32>,
+    /// Buffer sectors (analytic with the buffer).
+    pub sectors: Option<u32>,
+    /// Buffer bands (analytic with the buffer).
+    pub bands: Option<u32>,
+    /// Phase times.
+    pub times: PhaseTimes,
+    /// Shadow rays traced (sampled; 0 for analytic).
+    pub rays: u64,
+    /// Error over all pixels.
+    pub error: ErrorStats,
+    /// PSNR in dB; None where undefined (zero error, or a black reference).
+    pub psnr: Option<f64>,
+    /// Error over penumbra pixels; None when the reference has none.
+    pub penumbra: Option<ErrorStats>,
+    /// Shadow time of this run over that of the analytic run.
+    pub speedup: Option<f64>,
+    /// The shadow pass's statistics (first repeat).
+    pub stats: ShadowStats,
+    /// The image (first repeat; every repeat gives the same image).
+    pub frame: Frame,
+}
+
+/// The reference image and where it came from.
+#[derive(Clone, Debug)]
+pub struct ReferenceImage {
+    /// Which reference.
+    pub kind: Reference,
+    /// The image.
+    pub frame: Frame,
+    /// Seconds it took (shadow pass and shading, one run).
+    pub shadow_s: f64,
+    /// Penumbra pixels, as a mask over the image.
+    pub penumbra: Vec<bool>,
+}
+
+/// Scene and machine facts for the report.
+#[derive(Clone, Debug, Default)]
+pub struct Environment {
+    /// CPU model (from /proc/cpuinfo), or `unknown`.
+    pub cpu: String,
+    /// Logical cores available to the process.
+    pub cores: usize,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Lights.
+    pub lights: usize,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Primary samples per pixel.
+    pub spp: u32,
+    /// Receivers (pixel samples that hit a surface).
+    pub receivers: usize,
+    /// Seconds of the shared primary pass.
+    pub primary_s: f64,
+    /// Runs per configuration.
+    pub repeat: u32,
+    /// The command line.
+    pub command_line: String,
+}
+
+/// Everything `compare` measured.
+#[derive(Clone, Debug)]
+pub struct CompareResult {
+    /// The analytic run first, then the sampled runs by strategy and sample count.
+    pub runs: Vec<Run>,
+    /// The reference.
+    pub reference: ReferenceImage,
+    /// Per light: triangles its buffer was built over, or None where the light has no
+    /// occluder and its buffer was skipped.
+    pub light_occluders: Vec<Option<usize>>,
+    /// Scene and machine facts.
+    pub env: Environment,
+    /// The shared primary visibility.
+    pub gbuffer: GBuffer,
+}
+
+/// Progress callback: stage name, units done so far in that stage, units in the stage.
+pub type Progress<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
+
+/// Renders `scene` once with analytic shadows and once per sample count and strategy with
+/// sampled shadows, all over one shared primary pass, and measures each run's phase times
+/// (medians of `opts.repeat`) and its error against the reference. `progress` is told of
+/// each stage's advance.
+pub fn compare(
+    scene: &Scene,
+    opts: &CompareOptions,
+    progress: Progress<'_>,
+) -> Result<CompareResult, ReportError> {
+    if opts.repeat == 0 {
+        return Err(ReportError::Options("repeat must be at least 1".into()));
+    }
+    if opts.samples.contains(&0) {
+        return Err(ReportError::Options(
+            "sample counts must be at least 1".into(),
+        ));
+    }
+    let prepared = render::prepare(scene)?;
+    let h = scene.camera.height as u64;
+    let t = Instant::now();
+    let rows = std::sync::atomic::AtomicU64::new(0);
+    let g = primary::trace(
+        scene,
+        &prepared.embree,
+        &prepared.geom_mesh,
+        scene.render.spp,
+        &|n| {
+            let d = rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+            progress("primary rays", d, h);
+        },
+    );
+    let primary_s = t.elapsed().as_secs_f64();
+    let (receivers, index) = g.receivers();
+
+    // Per light, the meshes that can shadow it (see `occluders_for`).
+    let lo_hi = receiver_bounds(&receivers);
+    let per_light: Vec<Occluders> = scene
+        .lights
+        .iter()
+        .map(|l| occluders_for(scene, l, lo_hi))
+        .collect();
+    let light_occluders = per_light
+        .iter()
+        .map(|o| (!o.is_empty()).then(|| o.len()))
+        .collect();
+    let rob = RobOptions {
+        sectors: scene.render.sectors,
+        bands: scene.render.bands,
+        cull: opts.cull,
+        outside: vec![scene.camera.eye],
+    };
+
+    // Analytic.
+    let mut reps = Vec::new();
+    let mut analytic_out = None;
+    for k in 0..opts.repeat {
+        progress("analytic", k as u64, opts.repeat as u64);
+        let (times, result, frame) =
+            analytic_once(scene, &g, &receivers, &index, &per_light, opts.accel, &rob);
+        reps.push(times);
+        if analytic_out.is_none() {
+            analytic_out = Some((result, frame));
+        }
+    }
+    progress("analytic", opts.repeat as u64, opts.repeat as u64);
+    let Some((a_result, a_frame)) = analytic_out else {
+        return Err(ReportError::Options("repeat must be at least 1".into()));
+    };
+    let a_times = median_times(&reps);
+
+    // Reference.
+    let (ref_frame, ref_result, ref_s, tol) = match opts.reference {
+        Reference::Analytic => (a_frame.clone(), None, a_times.shadow_s, 1e-9),
+        Reference::Sampled(n) => {
+            progress("reference", 0, 1);
+            let method = Method::Sampled {
+                samples: n,
+                sampling: Sampling::Stratified,
+            };
+            let t = Instant::now();
+            let r = render::shadow_pass(scene, &prepared, &receivers, &method);
+            let f = render::shade(scene, &g, &index, &r);
+            progress("reference", 1, 1);
+            (f, Some(r), t.elapsed().as_secs_f64(), 0.0)
+        }
+    };
+    let penumbra = penumbra_mask(&g, &index, ref_result.as_ref().unwrap_or(&a_result), tol);
+    let peak = ref_frame
+        .pixels
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0f64, |m, &v| m.max(v as f64));
+
+    let mut runs = Vec::new();
+    let (a_err, a_pen) = errors(&a_frame, &ref_frame, &penumbra);
+    runs.push(Run {
+        method: "analytic",
+        strategy: None,
+        samples: None,
+        sectors: (opts.accel == Accel::Rob).then_some(rob.sectors),
+        bands: (opts.accel == Accel::Rob).then_some(rob.bands),
+        times: a_times.clone(),
+        rays: 0,
+        error: a_err,
+        psnr: psnr(peak, a_err.rmse),
+        penumbra: a_pen,
+        speedup: Some(1.0),
+        stats: a_result.stats.clone(),
+        frame: a_frame,
+    });
+
+    // Sampled.
+    let total = (opts.strategies.len() * opts.samples.len()) as u64 * opts.repeat as u64;
+    let mut done = 0;
+    for &strategy in &opts.strategies {
+        for &n in &opts.samples {
+            let method = Method::Sampled {
+                samples: n,
+                sampling: strategy,
+            };
+            let mut reps = Vec::new();
+            let mut out = None;
+            for _ in 0..opts.repeat {
+                progress("sampled", done, total);
+                let t = Instant::now();
+                let r = render::shadow_pass(scene, &prepared, &receivers, &method);
+                let rays_s = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let f = render::shade(scene, &g, &index, &r);
+                let shade_s = t.elapsed().as_secs_f64();
+                reps.push(PhaseTimes {
+                    rays_s: Some(rays_s),
+                    shade_s,
+                    shadow_s: rays_s + shade_s,
+                    ..Default::default()
+                });
+                if out.is_none() {
+                    out = Some((r, f));
+                }
+                done += 1;
+            }
+            let Some((r, f)) = out else { continue };
+            let times = median_times(&reps);
+            let (err, pen) = errors(&f, &ref_frame, &penumbra);
+            runs.push(Run {
+                method: "sampled",
+                strategy: Some(strategy),
+                samples: Some(n),
+                sectors: None,
+                bands: None,
+                speedup: ratio(times.shadow_s, a_times.shadow_s),
+                times,
+                rays: r.stats.rays,
+                error: err,
+                psnr: psnr(peak, err.rmse),
+                penumbra: pen,
+                stats: r.stats,
+                frame: f,
+            });
+        }
+    }
+    progress("sampled", total, total);
+
+    let env = Environment {
+        cpu: cpu_model(),
+        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        threads: rayon::current_num_threads(),
+        triangles: scene.triangle_count(),
+        lights: scene.lights.len(),
+        width: g.width,
+        height: g.height,
+        spp: g.spp,
+        receivers: receivers.len(),
+        primary_s,
+        repeat: opts.repeat,
+        command_line: opts.command_line.clone(),
+    };
+    Ok(CompareResult {
+        runs,
+        reference: ReferenceImage {
+            kind: opts.reference,
+            frame: ref_frame,
+            shadow_s: ref_s,
+            penumbra,
+        },
+        light_occluders,
+        env,
+        gbuffer: g,
+    })
+}
+
+/// `a / b` where both are positive and finite.
+fn ratio(a: f64, b: f64) -> Option<f64> {
+    let r = a / b;
+    (a > 0.0 && b > 0.0 && r.is_finite()).then_some(r)
+}
+
+/// PSNR in dB, None where undefined (zero error or black reference).
+fn psnr(peak: f64, rmse: f64) -> Option<f64> {
+    let v = 20.0 * (peak / rmse).log10();
+    (peak > 0.0 && rmse > 0.0 && v.is_finite()).then_some(v)
+}
+
+/// One timed analytic run: build, the three query passes, shading.
+fn analytic_once(
+    scene: &Scene,
+    g: &GBuffer,
+    receivers: &[Receiver],
+    index: &[u32],
+    per_light: &[Occluders],
+    accel: Accel,
+    rob: &RobOptions,
+) -> (PhaseTimes, ShadowResult, Frame) {
+    const CHUNK: usize = 256;
+    let t = Instant::now();
+    let lights = AnalyticLights::build_each(&scene.lights, per_light, accel, rob);
+    let build_s = t.elapsed().as_secs_f64();
+    let result = lights.shade(receivers, false);
+    let full_s = result.stats.query_s;
+    let nl = scene.lights.len();
+
+    let t = Instant::now();
+    let hid: u64 = receivers
+        .par_chunks(CHUNK)
+        .map_init(Vec::new, |scratch, rs| {
+            let mut c = QueryCounters::default();
+            for r in rs {
+                for li in 0..nl {
+                    lights.visible(li, r.x, scratch, &mut c);
+                }
+            }
+            c.hid
+        })
+        .sum();
+    let query_s = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let selected: usize = receivers
+        .par_chunks(CHUNK)
+        .map(|rs| {
+            rs.iter()
+                .map(|r| (0..nl).map(|li| lights.select_only(li, r.x)).sum::<usize>())
+                .sum::<usize>()
+        })
+        .sum();
+    let select_s = t.elapsed().as_secs_f64();
+    // The counts are used so that neither pass can be optimised away.
+    std::hint::black_box((hid, selected));
+
+    let t = Instant::now();
+    let frame = render::shade(scene, g, index, &result);
+    let lambert_s = t.elapsed().as_secs_f64();
+
+    let clip_s = (query_s - select_s).max(0.0);
+    let shade_s = (full_s - query_s).max(0.0) + lambert_s;
+    let times = PhaseTimes {
+        build_s: Some(build_s),
+        select_s: Some(select_s),
+        clip_s: Some(clip_s),
+        rays_s: None,
+        shade_s,
+        shadow_s: build_s + select_s + clip_s + shade_s,
+    };
+    (times, result, frame)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Phase by phase medians; `shadow_s` is the median of the per-run totals.
+fn median_times(reps: &[PhaseTimes]) -> PhaseTimes {
+    let opt = |f: fn(&PhaseTimes) -> Option<f64>| -> Option<f64> {
+        let v: Vec<f64> = reps.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| median(v))
+    };
+    PhaseTimes {
+        build_s: opt(|t| t.build_s),
+        select_s: opt(|t| t.select_s),
+        clip_s: opt(|t| t.clip_s),
+        rays_s: opt(|t| t.rays_s),
+        shade_s: median(reps.iter().map(|t| t.shade_s).collect()),
+        shadow_s: median(reps.iter().map(|t| t.shadow_s).collect()),
+    }
+}
+
+/// Bounds of the receiver points.
+fn receiver_bounds(rs: &[Receiver]) -> (DVec3, DVec3) {
+    rs.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), r| (lo.min(r.x), hi.max(r.x)),
+    )
+}
+
+/// The scene's occluders that can shadow `light` at some receiver inside the box
+/// `(lo, hi)`, at mesh granularity (a closed mesh is kept or dropped whole, so that the
+/// buffer's back-face-culling test still sees the whole solid).
+///
+/// A triangle cannot shadow any such receiver when its plane has both light ends strictly
+/// on one side and the whole receiver box strictly on the same side: the open segment from
+/// a receiver to a light point then lies strictly on that side and never meets the plane.
+/// "Strictly" means by more than 1e-9 of the scene's size (times the plane normal's
+/// length): the f64 evaluation of a signed distance from exact f32 vertices errs by a few
+/// ulps of the coordinates, far below that, and the receiver offset (1e-5 of the scene's
+/// size) keeps receivers above their own surface by far more. A mesh is dropped when none
+/// of its triangles can shadow; degenerate triangles count as able to, conservatively.
+pub fn occluders_for(scene: &Scene, light: &LinearLight, (lo, hi): (DVec3, DVec3)) -> Occluders {
+    if !(lo.cmple(hi).all()) {
+        // No receiver: nothing to shadow.
+        return Occluders::default();
+    }
+    let (slo, shi) = scene.bounds();
+    let margin = 1e-9 * (shi - slo).length().max(1.0);
+    let corners: Vec<DVec3> = (0..8)
+        .map(|k| {
+            DVec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let to_d = |p: [f32; 3]| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let can_shadow = |m: &Mesh, i: usize| -> bool {
+        let [a, b, c] = m.triangle(i).map(to_d);
+        let nrm = (b - a).cross(c - a);
+        let len = nrm.length();
+        if !(len > 0.0) || !len.is_finite() {
+            return true;
+        }
+        let eps = margin * len;
+        let side = |p: DVec3| nrm.dot(p - a);
+        let (da, db) = (side(light.a), side(light.b));
+        let sign = if da > eps && db > eps {
+            1.0
+        } else if da < -eps && db < -eps {
+            -1.0
+        } else {
+            return true;
+        };
+        !corners.iter().all(|&q| sign * side(q) > eps)
+    };
+    let kept: Vec<Mesh> = scene
+        .meshes
+        .iter()
+        .filter(|m| (0..m.triangle_count()).any(|i| can_shadow(m, i)))
+        .cloned()
+        .collect();
+    Occluders::from_meshes(&kept)
+}
+
+/// Penumbra pixels of the reference: some hit sample and light with a visible fraction
+/// strictly inside (tol, 1 - tol).
+fn penumbra_mask(g: &GBuffer, index: &[u32], r: &ShadowResult, tol: f64) -> Vec<bool> {
+    let spp = g.spp as usize;
+    let nl = r.lights;
+    let mut mask = vec![false; (g.width * g.height) as usize];
+    for (ri, &si) in index.iter().enumerate() {
+        let pen = (0..nl).any(|li| {
+            let f = r.visible_fraction[ri * nl + li];
+            f > tol && f < 1.0 - tol
+        });
+        if pen {
+            mask[si as usize / spp] = true;
+        }
+    }
+    mask
+}
+
+/// Errors of `img` against `reference`, over all pixels and over the masked ones (None
+/// when the mask is empty).
+fn errors(img: &Frame, reference: &Frame, mask: &[bool]) -> (ErrorStats, Option<ErrorStats>) {
+    #[derive(Default)]
+    struct Acc {
+        n: u64,
+        sq: f64,
+        abs: f64,
+        max: f64,
+    }
+    let (mut all, mut pen) = (Acc::default(), Acc::default());
+    for ((p, q), &m) in img.pixels.iter().zip(&reference.pixels).zip(mask) {
+        for c in 0..3 {
+            let d = (p[c] as f64 - q[c] as f64).abs();
+            for a in [Some(&mut all), m.then_some(&mut pen)]
+                .into_iter()
+                .flatten()
+            {
+                a.n += 1;
+                a.sq += d * d;
+                a.abs += d;
+                a.max = a.max.max(d);
+            }
+        }
+    }
+    let fin = |a: &Acc| {
+        (a.n > 0).then(|| ErrorStats {
+            rmse: (a.sq / a.n as f64).sqrt(),
+            mean_abs: a.abs / a.n as f64,
+            max_abs: a.max,
+        })
+    };
+    (fin(&all).unwrap_or_default(), fin(&pen))
+}
+
+/// The CPU model from /proc/cpuinfo, or `unknown`.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}

@@ -1,0 +1,222 @@
+//! The error-against-time plot: log-log RMSE (all pixels, solid; penumbra pixels, thin)
+//! against shadow time, one curve per sampling strategy, the analytic run marked. Drawn
+//! with plotters: as SVG (text left to the browser's fonts) and as PNG (text rasterised
+//! with ab_glyph from the embedded DejaVu Sans, so no system font is needed).
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::compare::{sampling_name, CompareResult, Reference};
+
+/// The font family the plots ask for; registered from the embedded font file.
+pub const FONT: &str = "sans-serif";
+
+/// DejaVu Sans (fonts-dejavu-core; licence in assets/fonts/DejaVu-LICENSE.txt).
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the embedded font once (plotters' ab_glyph text needs a registered font).
+pub fn ensure_font() -> Result<(), String> {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES)
+            .map_err(|_| "the embedded font cannot be read".to_string())
+    })
+    .clone()
+}
+
+/// PNG bytes of an RGB8 buffer.
+pub fn encode_png(w: u32, h: u32, buf: Vec<u8>) -> Result<Vec<u8>, String> {
+    let img = image::RgbImage::from_raw(w, h, buf).ok_or("image buffer of the wrong size")?;
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())?;
+    Ok(out.into_inner())
+}
+
+/// Plot size in pixels.
+pub const SIZE: (u32, u32) = (900, 600);
+
+/// Curve colours by strategy position.
+const COLOURS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+];
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &CompareResult) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let analytic = r.runs.iter().find(|x| x.method == "analytic");
+    // Points (time, error) with both positive: a log axis cannot show zero.
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for run in &r.runs {
+        let t = run.times.shadow_s;
+        if t > 0.0 {
+            xs.push(t);
+        }
+        for v in [Some(run.error.rmse), run.penumbra.map(|p| p.rmse)]
+            .into_iter()
+            .flatten()
+        {
+            if v > 0.0 && v.is_finite() {
+                ys.push(v);
+            }
+        }
+    }
+    let range = |v: &[f64], fallback: (f64, f64)| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if lo.is_finite() && hi.is_finite() {
+            (lo / 2.0, hi * 2.0)
+        } else {
+            fallback
+        }
+    };
+    let (x0, x1) = range(&xs, (1e-3, 1.0));
+    let (y0, y1) = range(&ys, (1e-6, 1.0));
+    let caption = format!(
+        "Error against shadow time (reference: {})",
+        r.reference.kind
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, (FONT, 20))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("shadow time (s, median)")
+        .y_desc("RMSE (linear radiance)")
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .draw()
+        .map_err(e)?;
+    let strategies: Vec<_> = {
+        let mut s = Vec::new();
+        for run in &r.runs {
+            if let Some(st) = run.strategy {
+                if !s.contains(&st) {
+                    s.push(st);
+                }
+            }
+        }
+        s
+    };
+    for (i, st) in strategies.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        let pts = |pen: bool| -> Vec<(f64, f64)> {
+            r.runs
+                .iter()
+                .filter(|x| x.strategy == Some(*st))
+                .filter_map(|x| {
+                    let v = if pen {
+                        x.penumbra.map(|p| p.rmse)?
+                    } else {
+                        x.error.rmse
+                    };
+                    (v > 0.0 && x.times.shadow_s > 0.0).then_some((x.times.shadow_s, v))
+                })
+                .collect()
+        };
+        let all = pts(false);
+        chart
+            .draw_series(LineSeries::new(all.clone(), c.stroke_width(2)))
+            .map_err(e)?
+            .label(sampling_name(*st))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(all.iter().map(|&p| Circle::new(p, 3, c.filled())))
+            .map_err(e)?;
+        let pen = pts(true);
+        if !pen.is_empty() {
+            let cl = c.mix(0.5);
+            chart
+                .draw_series(LineSeries::new(pen, cl.stroke_width(1)))
+                .map_err(e)?
+                .label(format!("{} (penumbra)", sampling_name(*st)))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], cl));
+        }
+    }
+    if let Some(a) = analytic {
+        let t = a.times.shadow_s;
+        if a.error.rmse > 0.0 && t > 0.0 {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (t, a.error.rmse),
+                    7,
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(e)?
+                .label(format!("analytic ({t:.3} s)"))
+                .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2)));
+            if let Some(p) = a.penumbra.filter(|p| p.rmse > 0.0) {
+                chart
+                    .draw_series(std::iter::once(Cross::new((t, p.rmse), 5, BLACK.mix(0.5))))
+                    .map_err(e)?;
+            }
+        } else if t > 0.0 {
+            // The analytic image is the reference (zero error): mark its time.
+            let label = if r.reference.kind == Reference::Analytic {
+                format!("analytic = reference ({t:.3} s)")
+            } else {
+                format!("analytic ({t:.3} s, error 0)")
+            };
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(t, y0), (t, y1)],
+                    BLACK.stroke_width(2),
+                ))
+                .map_err(e)?
+                .label(label)
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// The plot as an SVG document.
+pub fn svg(r: &CompareResult) -> String {
+    let mut s = String::new();
+    if ensure_font().is_ok() {
+        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
+        if let Err(msg) = draw(&root, r) {
+            drop(root);
+            return format!(
+                "<svg xmlns=\"http://www.w3.org/2000/svg\"><text x=\"10\" y=\"20\">plot failed: {}</text></svg>",
+                super::html::escape(&msg)
+            );
+        }
+    }
+    s
+}
+
+/// The plot as PNG bytes.
+pub fn png(r: &CompareResult) -> Result<Vec<u8>, String> {
+    ensure_font()?;
+    let (w, h) = SIZE;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        draw(&root, r)?;
+    }
+    encode_png(w, h, buf)
+}
