@@ -9,9 +9,14 @@ use crate::render::Frame;
 
 /// Narrowest map: smaller images are enlarged by a whole factor (nearest neighbour), so
 /// that the scale bar's labels fit and the pixels stay visible.
-const MIN_WIDTH: u32 = 360;
+pub const MIN_WIDTH: u32 = 320;
 /// Height of the scale bar strip under the map.
 const BAR_H: u32 = 66;
+
+/// The whole factor by which an image of width `w` is enlarged to at least `MIN_WIDTH`.
+pub fn enlargement(w: u32) -> u32 {
+    MIN_WIDTH.div_ceil(w.max(1)).max(1)
+}
 
 /// The diverging colour of t in [-1, 1]: blue (-1), white (0), red (+1).
 pub fn diverging(t: f64) -> [u8; 3] {
@@ -40,7 +45,7 @@ pub fn png(img: &Frame, reference: &Frame) -> Result<Vec<u8>, String> {
     ensure_font()?;
     let d = signed_difference(img, reference);
     let scale = d.iter().fold(0f64, |m, v| m.max(v.abs()));
-    let k = MIN_WIDTH.div_ceil(img.width.max(1)).max(1);
+    let k = enlargement(img.width);
     let (w, h) = (img.width * k, img.height * k);
     let (tw, th) = (w, h + BAR_H);
     let mut buf = vec![255u8; (tw * th * 3) as usize];
@@ -81,7 +86,7 @@ pub fn png(img: &Frame, reference: &Frame) -> Result<Vec<u8>, String> {
             .map_err(e)?;
         root.draw(&Text::new("0", ((x0 + x1) / 2 - 4, ty), style.clone()))
             .map_err(e)?;
-        let note = "image - reference (linear radiance, mean of channels)";
+        let note = "image - reference (linear, mean of channels)";
         root.draw(&Text::new(
             note,
             ((x0 + x1) / 2 - 3 * note.len() as i32, ty + 18),

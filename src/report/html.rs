@@ -35,7 +35,7 @@ fn show(col: &str, c: &Cell) -> String {
             } else if col == "speedup" {
                 format!("{v:.2}×")
             } else {
-                format!("{v:.3e}")
+                format!("{v:.2e}")
             }
         }
     }
@@ -69,8 +69,9 @@ pub fn page(r: &CompareResult) -> String {
     h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n";
     h += "<title>penumbra compare</title>\n<style>\n";
     h += "body{font-family:sans-serif;margin:24px;color:#222;max-width:1400px}\n";
-    h += "table{border-collapse:collapse;font-size:13px}\n";
-    h += "td,th{border:1px solid #bbb;padding:3px 6px;text-align:right}\n";
+    h += ".wide{overflow-x:auto}\n";
+    h += "table{border-collapse:collapse;font-size:12px}\n";
+    h += "td,th{border:1px solid #bbb;padding:2px 4px;text-align:right;white-space:nowrap}\n";
     h += "th{background:#eee}td.t{text-align:left}\n";
     h += "code{background:#f3f3f3;padding:1px 4px}\n";
     h += ".grid{display:flex;flex-wrap:wrap;gap:12px}\n";
@@ -141,7 +142,7 @@ pub fn page(r: &CompareResult) -> String {
         .collect();
     h += "<h2>Runs</h2>\n";
     h += "<p>Times in seconds, errors in linear radiance (per channel, over all pixels; <code>penumbra_*</code> over penumbra pixels only); <code>speedup</code> is the run's shadow time over the analytic one. Analytic: <code>select_s</code> walks the candidate lists with the five formulas and no clipping, <code>clip_s</code> is the rest of the query, <code>shade_s</code> the closed-form integration and shading. Sampled: <code>rays_s</code> the shadow rays, <code>shade_s</code> the shading. Full precision in <a href=\"compare.csv\">compare.csv</a> and <a href=\"compare.json\">compare.json</a>.</p>\n";
-    h += "<table>\n<tr>";
+    h += "<div class=\"wide\"><table>\n<tr>";
     for &c in &keep {
         h += &format!("<th>{}</th>", COLUMNS[c]);
     }
@@ -158,11 +159,12 @@ pub fn page(r: &CompareResult) -> String {
         }
         h += "</tr>\n";
     }
-    h += "</table>\n";
+    h += "</table></div>\n";
 
     h += "<h2>Images</h2>\n<p>Each sampled image beside its false-colour difference from the reference (mean over channels; blue below, red above; scale bar under each map).</p>\n<div class=\"grid\">\n";
-    // Small images are enlarged (pixelated, so pixels stay visible) to a readable width.
-    let shown = e.width.max(320);
+    // Small images are enlarged (pixelated, so pixels stay visible) to the width of the
+    // difference maps, which are enlarged by a whole factor so that their labels fit.
+    let shown = e.width * super::diffmap::enlargement(e.width);
     let fig = |src: &str, cap: &str, cls: &str| {
         format!(
             "<figure><img class=\"{cls}\" style=\"width:{shown}px\" src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n",

@@ -33,12 +33,14 @@ pub enum ReportError {
     #[error(transparent)]
     Image(#[from] crate::render::OutputError),
     /// A report file could not be written.
-    #[error("{}: cannot write ({source}): expected a writable folder", .path.display())]
+    // The I/O error is named `error`, not `source`, so that it is printed once, here,
+    // and not again as the cause in the CLI's error chain.
+    #[error("{}: cannot write ({error}): expected a writable folder", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The plot could not be drawn.
     #[error("{}: cannot draw the plot: {message}", .path.display())]
@@ -222,9 +224,9 @@ pub fn to_json(result: &CompareResult) -> serde_json::Value {
 
 /// Writes `text` to `path` through a temporary file and a rename.
 pub(crate) fn write_atomic(path: &Path, data: &[u8]) -> Result<(), ReportError> {
-    let io = |source| ReportError::Io {
+    let io = |error| ReportError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let name = path
         .file_name()
@@ -244,9 +246,9 @@ pub(crate) fn write_atomic(path: &Path, data: &[u8]) -> Result<(), ReportError> 
 /// the analytic run against a sampled reference), and `report.html`, which refers to the
 /// others by relative links. Returns the paths written.
 pub fn write_report(result: &CompareResult, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+    std::fs::create_dir_all(dir).map_err(|error| ReportError::Io {
         path: dir.to_path_buf(),
-        source,
+        error,
     })?;
     let mut written = Vec::new();
     let mut put = |name: &str, data: &[u8]| -> Result<(), ReportError> {
