@@ -17,6 +17,7 @@ pub mod embree;
 pub mod light;
 pub mod probe;
 pub mod render;
+pub mod report;
 pub mod rng;
 pub mod rob;
 pub mod scene;

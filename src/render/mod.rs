@@ -86,9 +86,20 @@ pub fn shadow_pass(
             *sampling,
         ),
         Method::Analytic { accel, opts } => {
-            let occ = Occluders::from_scene(scene);
-            analytic::AnalyticLights::build(&scene.lights, &occ, *accel, opts, Some(receivers))?
-                .shade(receivers, false)
+            // Per light, only the meshes that can shadow some receiver.
+            let occ: Vec<Occluders> = scene
+                .lights
+                .iter()
+                .map(|l| analytic::occluders_for(scene, l, receivers))
+                .collect();
+            analytic::AnalyticLights::build_each(
+                &scene.lights,
+                &occ,
+                *accel,
+                opts,
+                Some(receivers),
+            )?
+            .shade(receivers, false)
         }
     })
 }

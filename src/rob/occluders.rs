@@ -33,8 +33,13 @@ impl Occluders {
 
     /// All triangles of `meshes`, whose vertices are relative to `origin`.
     pub fn from_meshes(meshes: &[Mesh], origin: DVec3) -> Self {
+        Self::from_mesh_refs(meshes.iter(), origin)
+    }
+
+    /// All triangles of the given meshes, whose vertices are relative to `origin`.
+    pub fn from_mesh_refs<'m>(meshes: impl Iterator<Item = &'m Mesh>, origin: DVec3) -> Self {
         let mut o = Occluders::default();
-        for (mi, m) in meshes.iter().enumerate() {
+        for (mi, m) in meshes.enumerate() {
             o.orientation
                 .push(m.closed.then(|| m.signed_volume() > 0.0));
             for i in 0..m.triangle_count() {

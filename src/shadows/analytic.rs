@@ -10,6 +10,8 @@ use super::{Accel, AccelOptions, Receiver, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LinearLight};
 use crate::rob::{Brute, Occluders, QueryCounters, Rob, VisibleSet};
+use crate::scene::{Mesh, Scene};
+use glam::DVec3;
 
 /// Receivers per parallel work item: large enough to amortise scheduling, small enough to
 /// balance the load.
@@ -33,11 +35,22 @@ impl<'a> AnalyticLights<'a> {
         opts: &AccelOptions,
         receivers: Option<&[Receiver]>,
     ) -> Result<Self, ResolutionError> {
+        Self::build_with(lights, |_| occ, accel, opts, receivers)
+    }
+
+    fn build_with<'o>(
+        lights: &'a [LinearLight],
+        occ_of: impl Fn(usize) -> &'o Occluders,
+        accel: Accel,
+        opts: &AccelOptions,
+        receivers: Option<&[Receiver]>,
+    ) -> Result<Self, ResolutionError> {
         let t = Instant::now();
         let points: Option<Vec<glam::DVec3>> = receivers.map(|rs| rs.iter().map(|r| r.x).collect());
         let mut clippers: Vec<Option<Box<dyn VisibleSet + Send + 'a>>> =
             Vec::with_capacity(lights.len());
-        for l in lights {
+        for (li, l) in lights.iter().enumerate() {
+            let occ = occ_of(li);
             if occ.is_empty() {
                 clippers.push(None);
                 continue;
@@ -64,6 +77,26 @@ impl<'a> AnalyticLights<'a> {
             clippers,
             build_s: t.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Builds a clipper per light over that light's own occluders `occ[li]` (the part of
+    /// the scene that can shadow it, see `occluders_for`); a light whose set is empty gets
+    /// none (`ShadowStats::builds[li]` is None) and is unoccluded everywhere. With
+    /// `receivers`, the buffer fills only the cells those points read.
+    pub fn build_each(
+        lights: &'a [LinearLight],
+        occ: &[Occluders],
+        accel: Accel,
+        opts: &AccelOptions,
+        receivers: Option<&[Receiver]>,
+    ) -> Result<Self, ResolutionError> {
+        Self::build_with(lights, |li| &occ[li], accel, opts, receivers)
+    }
+
+    /// Candidate selection alone for light `li` at x (see `VisibleSet::select_only`); 0
+    /// for a light without a clipper.
+    pub fn select_only(&self, li: usize, x: glam::DVec3) -> usize {
+        self.clippers[li].as_ref().map_or(0, |c| c.select_only(x))
     }
 
     /// Visible intervals of light `li` from world point x.
@@ -138,6 +171,72 @@ impl<'a> AnalyticLights<'a> {
             },
         }
     }
+}
+
+/// Bounds of the receiver points.
+pub fn receiver_bounds(rs: &[Receiver]) -> (DVec3, DVec3) {
+    rs.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), r| (lo.min(r.x), hi.max(r.x)),
+    )
+}
+
+/// The scene's occluders that can shadow `light` at some receiver inside the box
+/// `(lo, hi)`, at mesh granularity (a closed mesh is kept or dropped whole, so that the
+/// buffer's back-face-culling test still sees the whole solid).
+///
+/// A triangle cannot shadow any such receiver when its plane has both light ends strictly
+/// on one side and the whole receiver box strictly on the same side: the open segment from
+/// a receiver to a light point then lies strictly on that side and never meets the plane.
+/// "Strictly" means by more than 1e-9 of the scene's size (times the plane normal's
+/// length): the f64 evaluation of a signed distance from exact f32 vertices errs by a few
+/// ulps of the coordinates, far below that, and the receiver offset (1e-5 of the scene's
+/// size) keeps receivers above their own surface by far more. A mesh is dropped when none
+/// of its triangles can shadow; degenerate triangles count as able to, conservatively.
+pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver]) -> Occluders {
+    let (lo, hi) = receiver_bounds(receivers);
+    if !(lo.cmple(hi).all()) {
+        // No receiver: nothing to shadow.
+        return Occluders::default();
+    }
+    let (slo, shi) = scene.bounds();
+    let margin = 1e-9 * (shi - slo).length().max(1.0);
+    let corners: Vec<DVec3> = (0..8)
+        .map(|k| {
+            DVec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+
+    let can_shadow = |m: &Mesh, i: usize| -> bool {
+        let [a, b, c] = m.triangle(i).map(|p| scene.world(p));
+        let nrm = (b - a).cross(c - a);
+        let len = nrm.length();
+        if !(len > 0.0) || !len.is_finite() {
+            return true;
+        }
+        let eps = margin * len;
+        let side = |p: DVec3| nrm.dot(p - a);
+        let (da, db) = (side(light.a), side(light.b));
+        let sign = if da > eps && db > eps {
+            1.0
+        } else if da < -eps && db < -eps {
+            -1.0
+        } else {
+            return true;
+        };
+        !corners.iter().all(|&q| sign * side(q) > eps)
+    };
+    Occluders::from_mesh_refs(
+        scene
+            .meshes
+            .iter()
+            .filter(|m| (0..m.triangle_count()).any(|i| can_shadow(m, i))),
+        scene.origin,
+    )
 }
 
 /// Unoccluded irradiance (shadow mode `none`): the closed form over the whole light.
