@@ -35,6 +35,31 @@ enum Command {
     /// Analytic against sampled shadows over one shared primary pass: error against run
     /// time, as compare.csv, compare.json, a plot, the images and report.html.
     Compare(CompareArgs),
+    /// Buffer build time and memory against triangle count (random blocks scaled from
+    /// 10^4 to 10^6 triangles, analytic render at 640x480), with the log-log slope.
+    Scaling(ScalingArgs),
+}
+
+#[derive(Args)]
+struct ScalingArgs {
+    /// Triangle counts, comma-separated (each rounded to a blocks scene of 12 n^2).
+    #[arg(long, value_delimiter = ',', default_values_t = [10_000usize, 100_000, 1_000_000])]
+    triangles: Vec<usize>,
+    /// Image width.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Image height.
+    #[arg(long, default_value_t = 480)]
+    height: u32,
+    /// Buffer sectors.
+    #[arg(long, default_value_t = 720)]
+    sectors: u32,
+    /// Buffer bands.
+    #[arg(long, default_value_t = 50)]
+    bands: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -364,6 +389,36 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_scaling(a: ScalingArgs) -> anyhow::Result<()> {
+    threads(a.threads)?;
+    for &t in &a.triangles {
+        anyhow::ensure!(
+            (12..=20_000_000).contains(&t),
+            "--triangles {t}: expected counts from 12 to 20000000"
+        );
+    }
+    let o = Overrides {
+        width: Some(a.width),
+        height: Some(a.height),
+        sectors: Some(a.sectors),
+        bands: Some(a.bands),
+        ..Default::default()
+    };
+    // Validate the sizes against the scene limits on a throwaway scene.
+    let mut probe_scene = penumbra::report::scaling::blocks_scene(12, 1, 1)?;
+    o.apply(&mut probe_scene)?;
+    let opts = penumbra::report::scaling::ScalingOptions {
+        triangles: a.triangles,
+        width: a.width,
+        height: a.height,
+        sectors: a.sectors,
+        bands: a.bands,
+    };
+    let r = penumbra::report::scaling::scaling(&opts, &|t| eprintln!("  {t} triangles..."))?;
+    print!("{}", penumbra::report::scaling::scaling_table(&r));
+    Ok(())
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
@@ -371,6 +426,7 @@ fn main() -> ExitCode {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),
         Command::Compare(a) => run_compare(a),
+        Command::Scaling(a) => run_scaling(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -598,7 +598,7 @@ fn errors(img: &Frame, reference: &Frame, mask: &[bool]) -> (ErrorStats, Option<
 }
 
 /// The CPU model from /proc/cpuinfo, or `unknown`.
-fn cpu_model() -> String {
+pub(crate) fn cpu_model() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {

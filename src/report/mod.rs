@@ -9,6 +9,7 @@ pub mod compare;
 pub mod diffmap;
 pub mod html;
 pub mod plot;
+pub mod scaling;
 
 use std::path::{Path, PathBuf};
 

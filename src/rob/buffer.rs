@@ -136,6 +136,9 @@ pub(crate) struct Entry {
     pub(crate) piece: u32,
 }
 
+/// Bytes of one stored entry.
+pub const ENTRY_BYTES: usize = std::mem::size_of::<Entry>();
+
 /// A span before it is placed: its sector, the bands it may reach, and its entry.
 #[derive(Clone, Copy)]
 struct Span {

@@ -1,0 +1,220 @@
+//! Buffer build time and memory against triangle count: a scene of random blocks scaled
+//! from 10^4 to 10^6 triangles, rendered with analytic shadows, with the slope of build
+//! time against triangle count on a log-log scale (1 means linear).
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use super::compare::cpu_model;
+use super::ReportError;
+use crate::light::{Emission, LinearLight};
+use crate::render;
+use crate::rob::RobOptions;
+use crate::scene::{generators, Camera, RenderSettings, Scene};
+use crate::shadows::{Accel, AccelOptions, Method};
+
+/// What to measure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScalingOptions {
+    /// Target triangle counts (the blocks generator makes 12 n^2, n rounded).
+    pub triangles: Vec<usize>,
+    /// Image size.
+    pub width: u32,
+    /// Image size.
+    pub height: u32,
+    /// Buffer resolution.
+    pub sectors: u32,
+    /// Buffer resolution.
+    pub bands: u32,
+}
+
+impl Default for ScalingOptions {
+    fn default() -> Self {
+        ScalingOptions {
+            triangles: vec![10_000, 100_000, 1_000_000],
+            width: 640,
+            height: 480,
+            sectors: 720,
+            bands: 50,
+        }
+    }
+}
+
+/// One scene size.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ScalingRow {
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Buffer build, seconds.
+    pub build_s: f64,
+    /// Queries and integration, seconds.
+    pub query_s: f64,
+    /// build_s / (build_s + query_s).
+    pub build_fraction: f64,
+    /// Entries stored.
+    pub entries: usize,
+    /// Bytes held by the buffer.
+    pub bytes: usize,
+    /// Bytes of one stored entry (the cell lists only).
+    pub entry_bytes: usize,
+    /// Peak resident set size of the process so far (VmHWM), bytes; 0 where unknown.
+    pub peak_rss: u64,
+}
+
+/// All sizes, with the fitted slope.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ScalingResult {
+    /// One row per size, in increasing size.
+    pub rows: Vec<ScalingRow>,
+    /// Least-squares slope of log(build_s) against log(triangles).
+    pub slope: f64,
+    /// CPU model.
+    pub cpu: String,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// The blocks scene with about `triangles` triangles: n x n closed columns (with gaps,
+/// so that each stays a separate closed box) under one tube light, on a 3 x 3 footprint.
+pub fn blocks_scene(triangles: usize, width: u32, height: u32) -> Result<Scene, ReportError> {
+    let n = ((triangles as f64 / 12.0).sqrt().round() as i64).max(1);
+    let cell = 3.0 / n as f64;
+    let mut params = toml::Table::new();
+    params.insert("n".into(), toml::Value::Integer(n));
+    params.insert("cell".into(), toml::Value::Float(cell));
+    params.insert("gap".into(), toml::Value::Float(0.15 * cell));
+    params.insert("min_height".into(), toml::Value::Float(0.02));
+    params.insert("max_height".into(), toml::Value::Float(0.3));
+    params.insert("seed".into(), toml::Value::Integer(5));
+    let mut mesh =
+        generators::generate("blocks", &params).map_err(|e| ReportError::Options(e.to_string()))?;
+    mesh.closed = mesh.is_closed_manifold();
+    let light = LinearLight::new(
+        DVec3::new(-1.0, 0.2, 2.5),
+        DVec3::new(1.0, 0.2, 2.5),
+        [1.0; 3],
+        4.0,
+        Emission::Tube,
+    )
+    .map_err(|e| ReportError::Options(e.to_string()))?;
+    Ok(Scene {
+        camera: Camera {
+            eye: DVec3::new(2.5, -3.5, 3.5),
+            look_at: DVec3::new(0.0, 0.0, 0.1),
+            up: DVec3::Z,
+            fov_deg: 40.0,
+            width,
+            height,
+        },
+        lights: vec![light],
+        meshes: vec![mesh],
+        render: RenderSettings::default(),
+        origin: DVec3::ZERO,
+    })
+}
+
+/// Peak resident set size of this process (VmHWM), bytes; 0 where /proc is unavailable.
+pub fn peak_rss() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|k| k.parse::<u64>().ok())
+        })
+        .map_or(0, |kib| kib * 1024)
+}
+
+/// Renders the blocks scene at each size with analytic shadows and measures the buffer.
+pub fn scaling(
+    opts: &ScalingOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<ScalingResult, ReportError> {
+    let mut rows = Vec::new();
+    let mut sizes = opts.triangles.clone();
+    sizes.sort_unstable();
+    for &t in &sizes {
+        progress(t);
+        let scene = blocks_scene(t, opts.width, opts.height)?;
+        let method = Method::Analytic {
+            accel: Accel::Rob,
+            opts: AccelOptions {
+                rob: RobOptions {
+                    sectors: opts.sectors,
+                    bands: opts.bands,
+                    cull: true,
+                    outside: vec![scene.camera.eye],
+                },
+                grid: 50,
+            },
+        };
+        let start = Instant::now();
+        let (_, report) = render::render(&scene, &method, 1, &|_| {})
+            .map_err(|e| ReportError::Options(e.to_string()))?;
+        let _ = start.elapsed();
+        let b = report
+            .shadows
+            .builds
+            .first()
+            .cloned()
+            .flatten()
+            .unwrap_or_default();
+        let (build_s, query_s) = (report.timings.shadow_build_s, report.timings.shadows_s);
+        rows.push(ScalingRow {
+            triangles: scene.triangle_count(),
+            build_s,
+            query_s,
+            build_fraction: build_s / (build_s + query_s).max(1e-12),
+            entries: b.entries,
+            bytes: b.bytes,
+            entry_bytes: crate::rob::buffer::ENTRY_BYTES,
+            peak_rss: peak_rss(),
+        });
+    }
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.build_s > 0.0)
+        .map(|r| ((r.triangles as f64).ln(), r.build_s.ln()))
+        .collect();
+    let k = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / k,
+        pts.iter().map(|p| p.1).sum::<f64>() / k,
+    );
+    let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    Ok(ScalingResult {
+        rows,
+        slope: if den > 0.0 { num / den } else { f64::NAN },
+        cpu: cpu_model(),
+        threads: rayon::current_num_threads(),
+    })
+}
+
+/// The result as a table.
+pub fn scaling_table(r: &ScalingResult) -> String {
+    let mut s = format!(
+        "machine: {}, {} threads\n| triangles | build s | query s | build share | entries | MiB | bytes/entry | peak RSS MiB |\n|---|---|---|---|---|---|---|---|\n",
+        r.cpu, r.threads
+    );
+    for row in &r.rows {
+        s += &format!(
+            "| {} | {:.3} | {:.3} | {:.0}% | {} | {:.1} | {} | {:.0} |\n",
+            row.triangles,
+            row.build_s,
+            row.query_s,
+            100.0 * row.build_fraction,
+            row.entries,
+            row.bytes as f64 / (1 << 20) as f64,
+            row.entry_bytes,
+            row.peak_rss as f64 / (1 << 20) as f64
+        );
+    }
+    s += &format!(
+        "slope of log(build time) against log(triangles): {:.2}\n",
+        r.slope
+    );
+    s
+}
