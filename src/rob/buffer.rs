@@ -401,6 +401,39 @@ impl Rob {
 }
 
 impl Rob {
+    /// Walks the cell of a receiver with cylindrical coordinates `cyl` (r > 0) while
+    /// r_min < r_P (formula (1): the list is sorted by r_min), counting the entries read in
+    /// `tested`, and calls `f` on each entry that passes formulas (2)-(5); `f` returns
+    /// false to stop the walk.
+    #[inline]
+    fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(&Entry) -> bool) {
+        let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
+        let (s, e) = (
+            self.cell_start[cell] as usize,
+            self.cell_start[cell + 1] as usize,
+        );
+        // Formulas (2)-(5) in f32: rounding to the nearest f32 is monotone, so for a bound b
+        // exactly representable in f32, x <= b in f64 implies x rounded to f32 <= b: no
+        // candidate the f64 test accepts is lost; a few within half an f32 ulp of a bound
+        // are admitted in addition, like those the outward rounding admits, and the exact
+        // test (the edge-pair crossing of clip_piece) discards them.
+        let (theta, phi, psi) = (cyl.theta as f32, cyl.phi as f32, cyl.psi as f32);
+        for en in &self.entries[s..e] {
+            if en.r_min as f64 >= cyl.r {
+                break;
+            }
+            *tested += 1;
+            if en.th_min <= theta
+                && theta <= en.th_max
+                && phi <= en.phi_max
+                && psi <= en.psi_max
+                && !f(en)
+            {
+                break;
+            }
+        }
+    }
+
     /// Candidate selection alone, for timing (`penumbra compare` splits query time into
     /// selection and clipping): the same walk of x's cell as `visible` (formula (1) ends
     /// it, formulas (2)-(5) filter it), counting the entries that pass, with no clipping.
@@ -413,25 +446,11 @@ impl Rob {
             return self.axis_hits.len();
         }
         let cyl = Cyl::of(p);
-        let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
-        let (s, e) = (
-            self.cell_start[cell] as usize,
-            self.cell_start[cell + 1] as usize,
-        );
-        let (theta, phi, psi) = (cyl.theta as f32, cyl.phi, cyl.psi);
         let mut passed = 0;
-        for en in &self.entries[s..e] {
-            if en.r_min as f64 >= cyl.r {
-                break;
-            }
-            if en.th_min <= theta
-                && theta <= en.th_max
-                && phi <= en.phi_max as f64
-                && psi <= en.psi_max as f64
-            {
-                passed += 1;
-            }
-        }
+        self.for_each_candidate(&cyl, &mut 0, |_| {
+            passed += 1;
+            true
+        });
         passed
     }
 }
@@ -477,39 +496,20 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
     out.clear();
     out.push([-1.0, 1.0]);
     let cyl = Cyl::of(p);
-    let cell = (sector_of(cyl.theta, rob.n) * rob.m + band_of(cyl.phi, rob.m)) as usize;
-    let (s, e) = (
-        rob.cell_start[cell] as usize,
-        rob.cell_start[cell + 1] as usize,
-    );
-    let (theta, phi, psi) = (cyl.theta as f32, cyl.phi, cyl.psi);
-    let r_p = cyl.r;
-    for en in &rob.entries[s..e] {
-        // Formula (1): sorted by r_min, so nothing further on can shadow P.
-        if en.r_min as f64 >= r_p {
-            break;
-        }
-        c.tested += 1;
-        // Formulas (2)-(5). theta is compared in f32 against outward-rounded bounds, which
-        // only admits more candidates; the exact test is the edge-pair crossing below.
-        if !(en.th_min <= theta
-            && theta <= en.th_max
-            && phi <= en.phi_max as f64
-            && psi <= en.psi_max as f64)
-        {
-            continue;
-        }
+    let mut tested = 0u64;
+    rob.for_each_candidate(&cyl, &mut tested, |en| {
         c.passed += 1;
         let pc = &rob.pieces[en.piece as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
             if subtract(out, lo, hi) > 0.0 {
                 c.hid += 1;
-                if out.is_empty() {
-                    return;
-                }
+                // Stop once the whole light is hidden.
+                return !out.is_empty();
             }
         }
-    }
+        true
+    });
+    c.tested += tested;
 }
 
 /// The light interval hidden by piece `pc` from the receiver of `lp`: the light plane must
@@ -522,7 +522,7 @@ pub(crate) fn clip_piece(lp: &LightPlane, pc: &Piece) -> Option<[f64; 2]> {
         if (da > 0.0 && db > 0.0) || (da < 0.0 && db < 0.0) {
             return None;
         }
-        Some(lp.in_plane(lp.edge_point(e[0], e[1])))
+        Some(lp.in_plane(lp.edge_point_with(e[0], e[1], da, db)))
     };
     let q0 = q(&pc.e1)?;
     let q1 = q(&pc.e2)?;

@@ -53,7 +53,12 @@ impl LightPlane {
     /// or a degenerate edge (a point on the axis), gives `a`.
     #[inline]
     pub fn edge_point(&self, a: DVec3, b: DVec3) -> DVec3 {
-        let (da, db) = (self.delta(a), self.delta(b));
+        self.edge_point_with(a, b, self.delta(a), self.delta(b))
+    }
+
+    /// `edge_point` with the ends' signed distances already known.
+    #[inline]
+    pub fn edge_point_with(&self, a: DVec3, b: DVec3, da: f64, db: f64) -> DVec3 {
         let den = da - db;
         if den == 0.0 {
             return a;
