@@ -143,6 +143,7 @@ impl Prepared {
                 continue;
             };
             c.passed += 1;
+            c.clipped += 1;
             if subtract(out, lo, hi) > 0.0 {
                 c.hid += 1;
                 if out.is_empty() {

@@ -79,6 +79,11 @@ pub struct QueryCounters {
     pub passed: u64,
     /// Entries whose projection actually hid part of the still visible light.
     pub hid: u64,
+    /// Entries whose clip returned a hidden interval of positive length: the candidate
+    /// meets the receiver's light triangle (the seed's "actually intersected the light
+    /// triangle"), whether or not that part of the light was still visible. Counted up to
+    /// the point where the light is fully hidden and the query stops.
+    pub clipped: u64,
 }
 
 impl std::ops::AddAssign for QueryCounters {
@@ -87,6 +92,7 @@ impl std::ops::AddAssign for QueryCounters {
         self.tested += o.tested;
         self.passed += o.passed;
         self.hid += o.hid;
+        self.clipped += o.clipped;
     }
 }
 
@@ -325,6 +331,35 @@ impl Rob {
         visible_in_frame(self, p, out, counters);
         to_light_parameter(out);
     }
+
+    /// Candidate selection alone, for timing: walks the receiver's cell while
+    /// r_min < r_P (formula (1)), applies formulas (2)-(5) exactly as `visible` does, and
+    /// returns the number of entries that pass them, without clipping. 0 on the axis,
+    /// where `visible` answers from the axis crossings without reading a cell.
+    pub fn select_only(&self, x: DVec3) -> usize {
+        let p = self.frame.to_frame(x);
+        if LightPlane::of(p).is_none() {
+            return 0;
+        }
+        let cyl = Cyl::of(p);
+        let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
+        let (s, e) = (
+            self.cell_start[cell] as usize,
+            self.cell_start[cell + 1] as usize,
+        );
+        let (theta, phi, psi, r_p) = (cyl.theta as f32, cyl.phi, cyl.psi, cyl.r);
+        let mut n = 0;
+        for k in s..e {
+            if self.r_min[k] as f64 >= r_p {
+                break;
+            }
+            n += (self.th_min[k] <= theta
+                && theta <= self.th_max[k]
+                && phi <= self.phi_max[k] as f64
+                && psi <= self.psi_max[k] as f64) as usize;
+        }
+        n
+    }
 }
 
 /// Frame z intervals to light parameter s = (z + 1) / 2.
@@ -393,6 +428,7 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
         c.passed += 1;
         let pc = &rob.pieces[rob.piece[k] as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
+            c.clipped += 1;
             if subtract(out, lo, hi) > 0.0 {
                 c.hid += 1;
                 if out.is_empty() {
