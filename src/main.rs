@@ -31,6 +31,9 @@ enum Command {
     Render(RenderArgs),
     /// Shadow queries at the receiver points of a CSV file; CSV on stdout.
     Probe(ProbeArgs),
+    /// The seed's comparison: the ray-oriented buffer against the light buffer, the 3D
+    /// grid and their combination, on the same receivers (a table, or CSV with --csv).
+    Stats(StatsArgs),
 }
 
 /// Options shared by commands that compute shadows.
@@ -116,6 +119,53 @@ struct ProbeArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+}
+
+#[derive(Args)]
+#[command(after_help = "\
+Resolutions: METHOD:RES[,RES...][;METHOD:...], where a rob RES is SECTORSxBANDS, a \
+lightbuffer RES is SECTORS, a grid RES is G (or G^3) voxels per axis, a combined RES is \
+SECTORS+G, and brute has none (write `brute`). Methods without a list use their default \
+sweep:
+  rob:90x10,360x25,720x50,1440x100
+  lightbuffer:90,360,720,1440,2880
+  grid:10,25,50,100
+  combined:360+25,720+50,1440+100
+Example: --resolutions 'rob:720x50;grid:10,25,50;lightbuffer:90,360,720;combined:720+50'
+
+A rob row is always run; the reference is the rob row with the smallest shadow_s, and \
+ratio_to_rob is each row's shadow_s over it. Every row's irradiance is compared with the \
+reference's; a row that differs by more than 1e-6 of the largest irradiance is marked \
+and the command exits with status 1.")]
+struct StatsArgs {
+    /// The scene file (TOML).
+    scene: PathBuf,
+    /// Methods to run, comma-separated: rob, lightbuffer, grid, combined, brute. Default:
+    /// those named in --resolutions, else all but brute.
+    #[arg(long)]
+    methods: Option<String>,
+    /// Resolutions per method (syntax below).
+    #[arg(long)]
+    resolutions: Option<String>,
+    /// Timed repetitions of each run; medians are reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Image width in pixels (overrides the scene's camera).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (overrides the scene's camera).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Back-face culling of closed meshes in the buffer only (off by default, so that
+    /// every method clips the same triangles).
+    #[arg(long)]
+    cull: bool,
+    /// CSV on stdout instead of the table.
+    #[arg(long)]
+    csv: bool,
 }
 
 fn parse_shadows(s: &str) -> Result<ShadowMode, String> {
@@ -242,12 +292,56 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_stats(a: StatsArgs) -> anyhow::Result<bool> {
+    use penumbra::stats;
+    threads(a.threads)?;
+    anyhow::ensure!(a.repeat >= 1, "--repeat 0: expected at least 1");
+    let mut sc = scene::load(&a.scene)?;
+    Overrides {
+        width: a.width,
+        height: a.height,
+        ..Default::default()
+    }
+    .apply(&mut sc)?;
+    let methods = a.methods.as_deref().map(stats::parse_methods).transpose()?;
+    let spec = a
+        .resolutions
+        .as_deref()
+        .map(stats::parse_resolutions)
+        .transpose()?;
+    let rob_default = stats::Resolution::Rob {
+        sectors: sc.render.sectors,
+        bands: sc.render.bands,
+    };
+    let opts = stats::StatsOptions {
+        runs: stats::plan(methods.as_deref(), spec.as_deref(), rob_default),
+        repeat: a.repeat,
+        cull: a.cull,
+    };
+    let report = stats::run(&sc, &opts)?;
+    if a.csv {
+        eprintln!("# {}", report.header());
+        print!("{}", report.csv());
+    } else {
+        print!("{}", report.table());
+    }
+    if !report.all_agree() {
+        eprintln!("error: some method's irradiance differs from the buffer's (see max_rel_diff)");
+    }
+    Ok(report.all_agree())
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),
+        Command::Stats(a) => match run_stats(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
