@@ -133,10 +133,11 @@ pub struct Rob {
     stats: BuildStats,
 }
 
-/// One stored entry before it is placed in its cell.
+/// One span before it is placed in the cells of its bands: sector i, bands b0..=b1.
 #[derive(Clone, Copy)]
-struct Entry {
-    cell: u32,
+struct Span {
+    sector: u32,
+    bands: [u32; 2],
     r_min: f32,
     th: [f32; 2],
     phi_max: f32,
@@ -162,10 +163,9 @@ impl Rob {
         const CHUNK: usize = 4096;
         struct Part {
             pieces: Vec<Piece>,
-            entries: Vec<Entry>,
+            spans: Vec<Span>,
             axis: Vec<f64>,
             edge_on: usize,
-            spans: usize,
         }
         let parts: Vec<Part> = tris
             .par_chunks(CHUNK)
@@ -173,10 +173,9 @@ impl Rob {
             .map(|(ci, chunk)| {
                 let mut part = Part {
                     pieces: Vec::with_capacity(chunk.len() * 2),
-                    entries: Vec::new(),
+                    spans: Vec::new(),
                     axis: Vec::new(),
                     edge_on: 0,
-                    spans: 0,
                 };
                 for (k, t) in chunk.iter().enumerate() {
                     match decompose(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
@@ -194,25 +193,19 @@ impl Rob {
                         if hi < lo {
                             continue;
                         }
-                        part.spans += 1;
                         let (r_min, phi_max, psi_max) = span_bounds(p, lo, hi);
                         let phi_up = f32_up(phi_max);
                         let psi_up = f32_up(psi_max);
                         let (b0, b1) = bands_of_span(phi_up as f64, psi_up as f64, m);
-                        let e = Entry {
-                            cell: 0,
+                        part.spans.push(Span {
+                            sector: i,
+                            bands: [b0, b1],
                             r_min: f32_down(r_min).max(0.0),
                             th: [f32_down(lo), f32_up(hi)],
                             phi_max: phi_up,
                             psi_max: psi_up,
                             piece: pi as u32,
-                        };
-                        for j in b0..=b1 {
-                            part.entries.push(Entry {
-                                cell: i * m + j,
-                                ..e
-                            });
-                        }
+                        });
                     }
                 }
                 part
@@ -221,73 +214,69 @@ impl Rob {
 
         // Concatenate in chunk order, renumbering pieces.
         let mut pieces = Vec::with_capacity(parts.iter().map(|p| p.pieces.len()).sum());
-        let mut counts = vec![0u32; (n * m) as usize + 1];
+        let mut spans: Vec<Span> = Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum());
         let mut axis_hits = Vec::new();
-        let (mut edge_on, mut spans) = (0, 0);
-        for p in &parts {
-            for e in &p.entries {
-                counts[e.cell as usize + 1] += 1;
+        let mut edge_on = 0;
+        for p in parts {
+            let base = pieces.len() as u32;
+            spans.extend(p.spans.iter().map(|s| Span {
+                piece: s.piece + base,
+                ..*s
+            }));
+            pieces.extend_from_slice(&p.pieces);
+            axis_hits.extend_from_slice(&p.axis);
+            edge_on += p.edge_on;
+        }
+        // Sort the spans once by (r_min, piece), then place each in the cells of its bands
+        // in that order (a stable counting scatter): every cell comes out sorted by r_min,
+        // ties by piece, without sorting each cell's (band-replicated) entries. The key is
+        // a total order on a cell's entries (a piece has one span per sector, so one entry
+        // per cell), so the layout is the same as sorting each cell.
+        spans.par_sort_unstable_by(|x, y| x.r_min.total_cmp(&y.r_min).then(x.piece.cmp(&y.piece)));
+        let cells = (n * m) as usize;
+        let mut counts = vec![0u32; cells + 1];
+        for sp in &spans {
+            for j in sp.bands[0]..=sp.bands[1] {
+                counts[(sp.sector * m + j) as usize + 1] += 1;
             }
         }
         for c in 1..counts.len() {
             counts[c] += counts[c - 1];
         }
-        let total = counts[(n * m) as usize] as usize;
+        let total = counts[cells] as usize;
         let cell_start = counts.clone();
         let mut fill = counts;
-        let mut slots: Vec<Entry> = Vec::with_capacity(total);
-        // SAFETY-free scatter: place into a vector of default entries.
-        slots.resize(
-            total,
-            Entry {
-                cell: 0,
-                r_min: 0.0,
-                th: [0.0; 2],
-                phi_max: 0.0,
-                psi_max: 0.0,
-                piece: 0,
-            },
-        );
-        for p in parts {
-            let base = pieces.len() as u32;
-            for e in &p.entries {
-                let at = fill[e.cell as usize] as usize;
-                fill[e.cell as usize] += 1;
-                slots[at] = Entry {
-                    piece: e.piece + base,
-                    ..*e
-                };
+        let (mut r_min, mut th_min, mut th_max) =
+            (vec![0f32; total], vec![0f32; total], vec![0f32; total]);
+        let (mut phi_max, mut psi_max, mut piece) =
+            (vec![0f32; total], vec![0f32; total], vec![0u32; total]);
+        for sp in &spans {
+            for j in sp.bands[0]..=sp.bands[1] {
+                let c = (sp.sector * m + j) as usize;
+                let at = fill[c] as usize;
+                fill[c] += 1;
+                r_min[at] = sp.r_min;
+                th_min[at] = sp.th[0];
+                th_max[at] = sp.th[1];
+                phi_max[at] = sp.phi_max;
+                psi_max[at] = sp.psi_max;
+                piece[at] = sp.piece;
             }
-            pieces.extend_from_slice(&p.pieces);
-            axis_hits.extend_from_slice(&p.axis);
-            edge_on += p.edge_on;
-            spans += p.spans;
         }
-        // Sort each cell by r_min (ties by piece, for determinism).
-        let mut cells: Vec<&mut [Entry]> = Vec::with_capacity((n * m) as usize);
-        let mut rest = slots.as_mut_slice();
-        for c in 0..(n * m) as usize {
-            let len = (cell_start[c + 1] - cell_start[c]) as usize;
-            let (head, tail) = rest.split_at_mut(len);
-            cells.push(head);
-            rest = tail;
-        }
-        let cells_filled = cells.iter().filter(|c| !c.is_empty()).count();
-        cells.par_iter_mut().for_each(|c| {
-            c.sort_unstable_by(|x, y| x.r_min.total_cmp(&y.r_min).then(x.piece.cmp(&y.piece)))
-        });
+        let cells_filled = cell_start.windows(2).filter(|w| w[1] > w[0]).count();
+        let spans = spans.len();
 
         let mut rob = Rob {
             frame,
             n,
             m,
             cell_start,
-            r_min: slots.iter().map(|e| e.r_min).collect(),
-            th_min: slots.iter().map(|e| e.th[0]).collect(),
-            th_max: slots.iter().map(|e| e.th[1]).collect(),
-            phi_max: slots.iter().map(|e| e.phi_max).collect(),
-            psi_max: slots.iter().map(|e| e.psi_max).collect(),
-            piece: slots.iter().map(|e| e.piece).collect(),
+            r_min,
+            th_min,
+            th_max,
+            phi_max,
+            psi_max,
+            piece,
             pieces,
             axis_hits,
             stats: BuildStats::default(),
