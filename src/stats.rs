@@ -3,7 +3,8 @@
 //!
 //! Work: the receivers of one primary pass (the scene's camera, one sample per pixel), every
 //! light. Each method and resolution is built and run on exactly those receivers, in one
-//! process, with the same thread pool. For each one, over `repeat` runs (medians):
+//! process, with the same thread pool. For each one, over `repeat` rounds (medians; each
+//! round runs every method once, in turn, so that a drifting machine load hits all alike):
 //!
 //! - `build_s`: building the structure of every light;
 //! - `select_s`: a pass that only gathers candidates (`Rob::select_only`,
@@ -549,35 +550,42 @@ pub fn compare(
     };
     let repeat = opts.repeat.max(1);
     let px = pixels.max(1) as f64;
-    let mut rows = Vec::new();
-    let mut irr: Vec<Vec<f64>> = Vec::new();
-    for &res in &opts.runs {
-        let (mut builds, mut selects, mut fulls) = (vec![], vec![], vec![]);
-        let mut last = None;
-        for _ in 0..repeat {
-            // Drop the previous structures first, so two never compete for memory.
-            drop(last.take());
+    // Rounds of every run in turn, rather than all repeats of one run and then the next:
+    // on a shared machine the load drifts, and interleaving gives every method the same
+    // conditions instead of favouring whichever runs in a quiet spell.
+    type Times = (Vec<f64>, Vec<f64>, Vec<f64>);
+    let mut times: Vec<Times> = vec![(vec![], vec![], vec![]); opts.runs.len()];
+    let mut results = Vec::with_capacity(opts.runs.len());
+    for round in 0..repeat {
+        for (ri, &res) in opts.runs.iter().enumerate() {
             let t = Instant::now();
             let built = scene
                 .lights
                 .iter()
                 .map(|l| Built::new(res, l, &occ, &rob_opts))
                 .collect::<Result<Vec<_>, _>>()?;
-            builds.push(t.elapsed().as_secs_f64());
+            times[ri].0.push(t.elapsed().as_secs_f64());
             let t = Instant::now();
             let selected = select_pass(&built, receivers);
-            selects.push(t.elapsed().as_secs_f64());
+            times[ri].1.push(t.elapsed().as_secs_f64());
             let t = Instant::now();
             let (e, c) = full_pass(scene, &built, receivers);
-            fulls.push(t.elapsed().as_secs_f64());
-            let bytes: usize = built.iter().map(|b| b.set().build_stats().bytes).sum();
-            last = Some((e, c, selected, bytes));
+            times[ri].2.push(t.elapsed().as_secs_f64());
+            // Counters and irradiance do not depend on the round (nor on the thread
+            // count): keep the first round's.
+            if round == 0 {
+                let bytes: usize = built.iter().map(|b| b.set().build_stats().bytes).sum();
+                results.push((e, c, selected, bytes));
+            }
         }
-        let Some((e, c, selected, bytes)) = last else {
-            unreachable!("repeat >= 1");
-        };
-        // The selection-only pass counts what survives selection; for the conventional
-        // methods that is the gathered list, the same number as `tested`.
+    }
+    let mut rows = Vec::new();
+    let mut irr: Vec<Vec<f64>> = Vec::new();
+    for ((&res, (e, c, selected, bytes)), (builds, selects, fulls)) in
+        opts.runs.iter().zip(results).zip(times)
+    {
+        // The selection-only pass never stops early, so it selects at least what the
+        // full query passed.
         debug_assert!(res.accel() != Accel::Rob || selected >= c.passed);
         let (build_s, select_s, full_s) = (median(builds), median(selects), median(fulls));
         let selected_per_px = match res.accel() {
