@@ -22,3 +22,4 @@ pub mod rng;
 pub mod rob;
 pub mod scene;
 pub mod shadows;
+pub mod stats;

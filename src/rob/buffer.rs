@@ -79,6 +79,11 @@ pub struct QueryCounters {
     pub passed: u64,
     /// Entries whose projection actually hid part of the still visible light.
     pub hid: u64,
+    /// Entries whose clip returned a hidden interval of positive length: the candidate
+    /// meets the receiver's light triangle (the seed's "actually intersected the light
+    /// triangle"), whether or not that part of the light was still visible. Counted up to
+    /// the point where the light is fully hidden and the query stops.
+    pub clipped: u64,
 }
 
 impl std::ops::AddAssign for QueryCounters {
@@ -87,6 +92,7 @@ impl std::ops::AddAssign for QueryCounters {
         self.tested += o.tested;
         self.passed += o.passed;
         self.hid += o.hid;
+        self.clipped += o.clipped;
     }
 }
 
@@ -501,6 +507,7 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
         c.passed += 1;
         let pc = &rob.pieces[en.piece as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
+            c.clipped += 1;
             if subtract(out, lo, hi) > 0.0 {
                 c.hid += 1;
                 // Stop once the whole light is hidden.
