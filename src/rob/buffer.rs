@@ -73,7 +73,8 @@ pub struct BuildStats {
 pub struct QueryCounters {
     /// Receivers queried.
     pub receivers: u64,
-    /// Span entries read (r_min < r_P).
+    /// Span entries read (r_min < r_P), sixteen at a time: up to the block in which the
+    /// light became fully hidden.
     pub tested: u64,
     /// Entries that passed the five formulas.
     pub passed: u64,
@@ -121,8 +122,9 @@ pub struct Rob {
     m: u32,
     /// Entries of cell c = sector * m + band are cell_start[c]..cell_start[c + 1].
     cell_start: Vec<u32>,
-    /// All cells' entries, each cell's sorted by r_min.
-    entries: Vec<Entry>,
+    /// All cells' entries, each cell's sorted by r_min, as structure of arrays so that the
+    /// five formulas run over contiguous f32 lanes.
+    cells: CellArrays,
     pieces: Vec<Piece>,
     /// Heights where the axis line meets an occluder, for receivers on the axis.
     axis_hits: Vec<f64>,
@@ -144,6 +146,59 @@ pub(crate) struct Entry {
 
 /// Bytes of one stored entry.
 pub const ENTRY_BYTES: usize = std::mem::size_of::<Entry>();
+
+/// The entries of all cells, field by field (24 bytes an entry in all).
+#[derive(Debug, Default)]
+struct CellArrays {
+    r_min: Vec<f32>,
+    th_min: Vec<f32>,
+    th_max: Vec<f32>,
+    phi_max: Vec<f32>,
+    psi_max: Vec<f32>,
+    piece: Vec<u32>,
+}
+
+impl CellArrays {
+    fn from_entries(e: &[Entry]) -> CellArrays {
+        let (mut a, mut b, mut c, mut d, mut f, mut g) = Default::default();
+        rayon::join(
+            || {
+                rayon::join(
+                    || a = e.iter().map(|x| x.r_min).collect(),
+                    || b = e.iter().map(|x| x.th_min).collect(),
+                )
+            },
+            || {
+                rayon::join(
+                    || {
+                        rayon::join(
+                            || c = e.iter().map(|x| x.th_max).collect(),
+                            || d = e.iter().map(|x| x.phi_max).collect(),
+                        )
+                    },
+                    || {
+                        rayon::join(
+                            || f = e.iter().map(|x| x.psi_max).collect(),
+                            || g = e.iter().map(|x| x.piece).collect(),
+                        )
+                    },
+                )
+            },
+        );
+        CellArrays {
+            r_min: a,
+            th_min: b,
+            th_max: c,
+            phi_max: d,
+            psi_max: f,
+            piece: g,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.r_min.len()
+    }
+}
 
 /// A span before it is placed: its sector, the bands it may reach, and its entry.
 #[derive(Clone, Copy)]
@@ -349,12 +404,14 @@ impl Rob {
                 }
             });
 
+        let cells = CellArrays::from_entries(&entries);
+        drop(entries);
         let mut rob = Rob {
             frame,
             n,
             m,
             cell_start,
-            entries,
+            cells,
             pieces,
             axis_hits,
             stats: BuildStats::default(),
@@ -375,7 +432,7 @@ impl Rob {
 
     fn bytes(&self) -> usize {
         self.cell_start.len() * 4
-            + self.entries.len() * std::mem::size_of::<Entry>()
+            + self.cells.len() * ENTRY_BYTES
             + self.pieces.len() * std::mem::size_of::<Piece>()
             + self.axis_hits.len() * 8
     }
@@ -383,7 +440,7 @@ impl Rob {
     /// True when no receiver it was built for can be shadowed: no entry in any cell and no
     /// occluder on the axis.
     pub fn is_empty(&self) -> bool {
-        self.entries.is_empty() && self.axis_hits.is_empty()
+        self.cells.len() == 0 && self.axis_hits.is_empty()
     }
 
     /// Build statistics.
@@ -412,31 +469,43 @@ impl Rob {
     /// `tested`, and calls `f` on each entry that passes formulas (2)-(5); `f` returns
     /// false to stop the walk.
     #[inline]
-    fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(&Entry) -> bool) {
+    fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(u32) -> bool) {
         let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
         let (s, e) = (
             self.cell_start[cell] as usize,
             self.cell_start[cell + 1] as usize,
         );
+        let c = &self.cells;
+        // Formula (1): the entries with r_min < r_P are a prefix of the sorted cell.
+        let k = s + c.r_min[s..e].partition_point(|&r| (r as f64) < cyl.r);
         // Formulas (2)-(5) in f32: rounding to the nearest f32 is monotone, so for a bound b
         // exactly representable in f32, x <= b in f64 implies x rounded to f32 <= b: no
         // candidate the f64 test accepts is lost; a few within half an f32 ulp of a bound
         // are admitted in addition, like those the outward rounding admits, and the exact
         // test (the edge-pair crossing of clip_piece) discards them.
         let (theta, phi, psi) = (cyl.theta as f32, cyl.phi as f32, cyl.psi as f32);
-        for en in &self.entries[s..e] {
-            if en.r_min as f64 >= cyl.r {
-                break;
+        // Sixteen entries at a time, branch-free, into a bit mask (vectorised by the
+        // compiler); then the survivors in order.
+        const LANES: usize = 16;
+        let mut i = s;
+        while i < k {
+            let n = (k - i).min(LANES);
+            let (t0, t1) = (&c.th_min[i..i + n], &c.th_max[i..i + n]);
+            let (p1, s1) = (&c.phi_max[i..i + n], &c.psi_max[i..i + n]);
+            let mut mask = 0u32;
+            for j in 0..n {
+                let ok = (t0[j] <= theta) & (theta <= t1[j]) & (phi <= p1[j]) & (psi <= s1[j]);
+                mask |= (ok as u32) << j;
             }
-            *tested += 1;
-            if en.th_min <= theta
-                && theta <= en.th_max
-                && phi <= en.phi_max
-                && psi <= en.psi_max
-                && !f(en)
-            {
-                break;
+            *tested += n as u64;
+            while mask != 0 {
+                let j = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if !f(c.piece[i + j]) {
+                    return;
+                }
             }
+            i += n;
         }
     }
 
@@ -503,9 +572,9 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
     out.push([-1.0, 1.0]);
     let cyl = Cyl::of(p);
     let mut tested = 0u64;
-    rob.for_each_candidate(&cyl, &mut tested, |en| {
+    rob.for_each_candidate(&cyl, &mut tested, |piece| {
         c.passed += 1;
-        let pc = &rob.pieces[en.piece as usize];
+        let pc = &rob.pieces[piece as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
             c.clipped += 1;
             if subtract(out, lo, hi) > 0.0 {
