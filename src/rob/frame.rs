@@ -59,6 +59,15 @@ impl LightFrame {
         DVec3::new(d.dot(self.ex), d.dot(self.ey), d.dot(self.ez)) / self.half_len
     }
 
+    /// The world point `origin + p` in the light's frame, computed as
+    /// `p + (origin - center)`: for an origin near the light (both large, the scene far from
+    /// the world origin) the difference is exact, and `p` keeps all its digits.
+    #[inline]
+    pub fn to_frame_from(&self, origin: DVec3, p: DVec3) -> DVec3 {
+        let d = p + (origin - self.center);
+        DVec3::new(d.dot(self.ex), d.dot(self.ey), d.dot(self.ez)) / self.half_len
+    }
+
     /// A world direction in the light's frame (unit length preserved).
     #[inline]
     pub fn dir_to_frame(&self, v: DVec3) -> DVec3 {

@@ -8,12 +8,20 @@ use super::frame::LightFrame;
 use crate::light::LinearLight;
 use crate::scene::{Mesh, Scene};
 
-/// Scene triangles in world space (f64, exact copies of the f32 vertices) with, per mesh,
-/// whether it is a closed oriented surface and which way it faces.
+/// Scene triangles (f64, exact copies of the f32 vertices) relative to `origin`, with, per
+/// mesh, whether it is a closed oriented surface and which way it faces.
+///
+/// The world triangle is `origin + t`. Keeping the vertices relative to the origin (as the
+/// scene stores them) means that a scene far from the world origin keeps its precision:
+/// the light frame is entered through `t + (origin - light centre)`, where the difference
+/// of two nearby large numbers is exact, instead of through `origin + t`, which rounds the
+/// vertex to the ulp of the origin (1.2e-10 at 1e6).
 #[derive(Clone, Debug, Default)]
 pub struct Occluders {
-    /// Triangles, world space.
+    /// Triangles, relative to `origin`.
     pub tris: Vec<[DVec3; 3]>,
+    /// World position the triangles are relative to.
+    pub origin: DVec3,
     /// Mesh index of each triangle.
     pub mesh_of: Vec<u32>,
     /// Per mesh: Some(outward) when closed and consistently oriented (outward = positive
@@ -33,25 +41,29 @@ impl Occluders {
 
     /// All triangles of `meshes`, whose vertices are relative to `origin`.
     pub fn from_meshes(meshes: &[Mesh], origin: DVec3) -> Self {
-        let mut o = Occluders::default();
+        let mut o = Occluders {
+            origin,
+            ..Default::default()
+        };
         for (mi, m) in meshes.iter().enumerate() {
             o.orientation
                 .push(m.closed.then(|| m.signed_volume() > 0.0));
             for i in 0..m.triangle_count() {
-                // origin + exact f64 of the f32 vertex: the world point Embree's triangle
-                // stands for.
-                o.tris.push(m.triangle(i).map(|p| origin + to_d(p)));
+                // Exact f64 of the f32 vertex, relative to the origin: origin + p is the
+                // world point Embree's triangle stands for.
+                o.tris.push(m.triangle(i).map(to_d));
                 o.mesh_of.push(mi as u32);
             }
         }
         o
     }
 
-    /// Loose triangles (no mesh is closed).
+    /// Loose triangles in world space (no mesh is closed; origin at zero).
     pub fn from_triangles(tris: Vec<[DVec3; 3]>) -> Self {
         let n = tris.len();
         Occluders {
             tris,
+            origin: DVec3::ZERO,
             mesh_of: vec![0; n],
             orientation: vec![None],
         }
@@ -76,14 +88,17 @@ impl Occluders {
     pub fn cullable(&self, light: &LinearLight, outside: &[DVec3]) -> Vec<bool> {
         let mut ok: Vec<bool> = self.orientation.iter().map(Option::is_some).collect();
         let mut winding = vec![0.0f64; ok.len() * (1 + outside.len())];
-        let mid = light.center();
+        // Everything relative to the origin, as the triangles are.
+        let (la, lb) = (light.a - self.origin, light.b - self.origin);
+        let mid = light.center() - self.origin;
+        let outside: Vec<DVec3> = outside.iter().map(|&p| p - self.origin).collect();
         let k = 1 + outside.len();
         for (t, &m) in self.tris.iter().zip(&self.mesh_of) {
             let m = m as usize;
             if !ok[m] {
                 continue;
             }
-            if segment_hits_triangle(light.a, light.b, t) {
+            if segment_hits_triangle(la, lb, t) {
                 ok[m] = false;
                 continue;
             }
@@ -117,6 +132,7 @@ impl Occluders {
         let mut out = Vec::with_capacity(self.tris.len());
         let mut idx = Vec::with_capacity(self.tris.len());
         let mut culled = 0;
+        let (la, lb) = (light.a - self.origin, light.b - self.origin);
         for (i, (t, &m)) in self.tris.iter().zip(&self.mesh_of).enumerate() {
             if let (Some(c), Some(outward)) = (cull, self.orientation[m as usize]) {
                 if c[m as usize] {
@@ -124,13 +140,13 @@ impl Occluders {
                     let n = if outward { n } else { -n };
                     // Front side invisible from both ends (on the plane counts as invisible:
                     // such a face is edge-on to that end).
-                    if n.dot(light.a - t[0]) <= 0.0 && n.dot(light.b - t[0]) <= 0.0 {
+                    if n.dot(la - t[0]) <= 0.0 && n.dot(lb - t[0]) <= 0.0 {
                         culled += 1;
                         continue;
                     }
                 }
             }
-            out.push(t.map(|p| frame.to_frame(p)));
+            out.push(t.map(|p| frame.to_frame_from(self.origin, p)));
             idx.push(i as u32);
         }
         (out, idx, culled)
