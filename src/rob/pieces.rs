@@ -114,13 +114,33 @@ fn wrap(d: f64) -> f64 {
 }
 
 /// Pushes a piece with unwrapped theta range [lo, hi], split at theta = 0 / 2 pi.
-fn push_piece(out: &mut Vec<Piece>, e1: [DVec3; 2], e2: [DVec3; 2], lo: f64, hi: f64, tri: u32) {
-    if !(hi > lo) {
+///
+/// `keep_empty`: the piece has a true angular width that rounding took away (a triangle
+/// thinner than one ulp of theta, 4.4e-16 near 2 pi): it is kept with zero width, and the
+/// exact edge-crossing test at query time decides what it hides. A piece that starts at a
+/// theta rounded up to 2 pi is also stored at [2 pi, 2 pi], for receivers whose theta rounds
+/// to 2 pi likewise.
+fn push_piece(
+    out: &mut Vec<Piece>,
+    e1: [DVec3; 2],
+    e2: [DVec3; 2],
+    lo: f64,
+    hi: f64,
+    tri: u32,
+    keep_empty: bool,
+) {
+    if !(hi > lo || (keep_empty && hi == lo)) {
         return;
     }
     let mut a = lo.rem_euclid(TAU);
-    if a >= TAU {
+    if a >= TAU || (a == 0.0 && lo != 0.0) {
         a = 0.0;
+        out.push(Piece {
+            e1,
+            e2,
+            theta: [TAU, TAU],
+            tri,
+        });
     }
     let b = a + (hi - lo);
     if b <= TAU {
@@ -154,7 +174,7 @@ fn fan_piece(out: &mut Vec<Piece>, o: DVec3, v1: DVec3, v2: DVec3, tri: u32) {
     }
     let d = wrap(t2 - t1);
     let (lo, hi) = if d >= 0.0 { (t1, t1 + d) } else { (t1 + d, t1) };
-    push_piece(out, [o, o], [v1, v2], lo, hi, tri);
+    push_piece(out, [o, o], [v1, v2], lo, hi, tri, cross2(v1, v2) != 0.0);
 }
 
 /// Cuts triangle `t` (frame coordinates) into pieces; returns its axis contact.
@@ -175,16 +195,41 @@ pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact 
             }
         },
         _ => {
-            let th0 = theta_of(t[0].x, t[0].y);
-            let mut v: [(f64, DVec3); 3] = [
-                (th0, t[0]),
-                (th0 + wrap(theta_of(t[1].x, t[1].y) - th0), t[1]),
-                (th0 + wrap(theta_of(t[2].x, t[2].y) - th0), t[2]),
-            ];
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let [(a0, lo), (a1, mid), (a2, hi)] = v;
-            push_piece(out, [lo, mid], [lo, hi], a0, a1, tri);
-            push_piece(out, [mid, hi], [lo, hi], a1, a2, tri);
+            // Angular order from the exact orientation of the projected vertices (the
+            // triangle misses the axis, so it spans less than pi around it), not from the
+            // rounded theta, which cannot order a triangle thinner than its ulp. A
+            // three-element sorting network: no comparator consistency is assumed.
+            let before = |a: DVec3, b: DVec3| cross2(a, b) > 0.0;
+            let mut v = [t[0], t[1], t[2]];
+            for (i, j) in [(0, 1), (1, 2), (0, 1)] {
+                if before(v[j], v[i]) {
+                    v.swap(i, j);
+                }
+            }
+            let [lo, mid, hi] = v;
+            let a0 = theta_of(lo.x, lo.y);
+            // Unwrapped angles, made monotone (rounding may not agree with the exact order).
+            let d1 = wrap(theta_of(mid.x, mid.y) - a0).max(0.0);
+            let d2 = wrap(theta_of(hi.x, hi.y) - a0).max(d1);
+            let (a1, a2) = (a0 + d1, a0 + d2);
+            push_piece(
+                out,
+                [lo, mid],
+                [lo, hi],
+                a0,
+                a1,
+                tri,
+                cross2(lo, mid) != 0.0,
+            );
+            push_piece(
+                out,
+                [mid, hi],
+                [lo, hi],
+                a1,
+                a2,
+                tri,
+                cross2(mid, hi) != 0.0,
+            );
         }
     }
     contact
