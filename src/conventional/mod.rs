@@ -34,7 +34,7 @@ use glam::DVec3;
 use crate::light::LinearLight;
 use crate::rob::brute::clip_triangle;
 use crate::rob::buffer::{to_light_parameter, visible_on_axis};
-use crate::rob::clip::{subtract, LightPlane};
+use crate::rob::clip::{subtract_within, LightPlane};
 use crate::rob::frame::LightFrame;
 use crate::rob::occluders::Occluders;
 use crate::rob::pieces::{axis_contact, AxisContact};
@@ -143,7 +143,7 @@ impl Prepared {
                 continue;
             };
             c.passed += 1;
-            if subtract(out, lo, hi) > 0.0 {
+            if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
                 c.hid += 1;
                 if out.is_empty() {
                     break;

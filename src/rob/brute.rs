@@ -5,7 +5,7 @@
 use glam::DVec3;
 
 use super::buffer::{to_light_parameter, visible_on_axis, QueryCounters};
-use super::clip::{subtract, LightPlane};
+use super::clip::{subtract_within, LightPlane};
 use super::frame::LightFrame;
 use super::occluders::Occluders;
 use super::pieces::{axis_contact, AxisContact};
@@ -64,7 +64,7 @@ impl Brute {
                         continue;
                     };
                     c.passed += 1;
-                    if subtract(out, lo, hi) > 0.0 {
+                    if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
                         c.hid += 1;
                         if out.is_empty() {
                             break;

@@ -14,7 +14,7 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::clip::{subtract, LightPlane};
+use super::clip::{subtract, subtract_within, LightPlane};
 use super::frame::{band_of, bands_of_span, sector_of, Cyl, LightFrame};
 use super::occluders::Occluders;
 use super::pieces::{decompose, span_bounds, AxisContact, Piece};
@@ -393,7 +393,7 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
         c.passed += 1;
         let pc = &rob.pieces[rob.piece[k] as usize];
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
-            if subtract(out, lo, hi) > 0.0 {
+            if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
                 c.hid += 1;
                 if out.is_empty() {
                     return;

@@ -37,6 +37,17 @@ impl LightPlane {
         })
     }
 
+    /// The sliver threshold for this receiver: `SLIVER` times its distance from the light's
+    /// centre in frame units (at least 1). Frame coordinates carry rounding relative to
+    /// their size, and a receiver D half-lengths away sees occluders whose coordinates are
+    /// ~D: the gap that rounding leaves between two triangles sharing an edge grows like D
+    /// (measured: 2.3e-10 of the light at D = 4e6, where a fixed 1e-13 let light leak
+    /// through a closed square under a light 1e-6 long).
+    #[inline]
+    pub fn sliver(&self) -> f64 {
+        SLIVER * self.r_p.hypot(self.z_p).max(1.0)
+    }
+
     /// Signed distance of a frame point from the plane containing the axis and P.
     #[inline]
     pub fn delta(&self, x: DVec3) -> f64 {
@@ -119,9 +130,16 @@ impl LightPlane {
 pub const SLIVER: f64 = 1e-13;
 
 /// Removes [lo, hi] from a sorted list of disjoint visible intervals; returns the measure
-/// removed (0 when the hidden interval missed every visible one).
+/// removed (0 when the hidden interval missed every visible one). Pieces left shorter than
+/// `SLIVER` are dropped.
 #[inline]
 pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
+    subtract_within(visible, lo, hi, SLIVER)
+}
+
+/// `subtract` with the sliver threshold of the receiver (`LightPlane::sliver`).
+#[inline]
+pub fn subtract_within(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64, sliver: f64) -> f64 {
     // Fast path: nothing overlaps.
     let first = visible.partition_point(|iv| iv[1] <= lo);
     if first == visible.len() || visible[first][0] >= hi {
@@ -134,8 +152,8 @@ pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
         removed += b.min(hi) - a.max(lo);
         let left = [a, lo];
         let right = [hi, b];
-        let keep_left = left[1] - left[0] >= SLIVER;
-        let keep_right = right[1] - right[0] >= SLIVER;
+        let keep_left = left[1] - left[0] >= sliver;
+        let keep_right = right[1] - right[0] >= sliver;
         match (keep_left, keep_right) {
             (true, true) => {
                 visible[i] = left;
