@@ -150,8 +150,13 @@ impl Kernel {
         let xc = x - light.center();
         let along = xc.dot(u);
         let w_perp = along * u - xc;
+        // A distance below the smallest normal f64 counts as on the line: there the
+        // irradiance (~2/h) would exceed the f64 range. On the segment that is the
+        // convention (0); beyond an end it is the end-on limit, continuous in h.
+        let h = w_perp.length();
+        let h = if h < f64::MIN_POSITIVE { 0.0 } else { h };
         Kernel {
-            h: w_perp.length(),
+            h,
             a_n: n.dot(w_perp),
             b_n: n.dot(u),
             sigma_c: -along,
@@ -203,9 +208,30 @@ impl Kernel {
         if !(q1 > q0) {
             return 0.0;
         }
-        let half = |lo: f64, hi: f64, g_lo: f64, g_hi: f64| match self.emission {
-            Emission::Isotropic => isotropic_half(self.h, lo, hi, g_lo, g_hi),
-            Emission::Tube => tube_half(self.h, lo, hi, g_lo, g_hi),
+        // Both integrals are homogeneous of degree -1 in the lengths (h, sigma, g): they are
+        // evaluated on lengths scaled by a power of two (exact) that brings the largest to
+        // [1, 2), so that no square or cube of a tiny or huge length under- or overflows
+        // (the tube form divides by h^3, which underflows for h < 1e-103).
+        let m = self.h.max(q0.abs()).max(q1.abs());
+        let e = if m > 0.0 && m.is_finite() {
+            (m.log2().floor() as i32).clamp(-1021, 1021)
+        } else {
+            0
+        };
+        let k = 2f64.powi(-e);
+        let mut h = self.h * k;
+        if self.emission == Emission::Tube && h < TUBE_H_MIN {
+            // The tube forms hold terms in 1/h^3 (cancelling against h^2 factors): below
+            // 2^-300 of the largest length they overflow even after the scaling, so the
+            // receiver counts as on the line, where a tube emits nothing (sin alpha = 0).
+            h = 0.0;
+        }
+        let half = |lo: f64, hi: f64, g_lo: f64, g_hi: f64| {
+            let (lo, hi, g_lo, g_hi) = (lo * k, hi * k, g_lo * k, g_hi * k);
+            k * match self.emission {
+                Emission::Isotropic => isotropic_half(h, lo, hi, g_lo, g_hi),
+                Emission::Tube => tube_half(h, lo, hi, g_lo, g_hi),
+            }
         };
         // Split at the foot so that each piece has limits of one sign: the closed forms are
         // then free of cancellation (see isotropic_half / tube_half). Negative pieces are
@@ -234,6 +260,10 @@ impl Kernel {
         visible.iter().map(|iv| self.integral(iv[0], iv[1])).sum()
     }
 }
+
+/// Below this ratio of h to the largest length of an interval (h/L < 2^-300 ~ 5e-91) a
+/// receiver counts as on the light's line for the tube profile (see `integral_sigma`).
+pub const TUBE_H_MIN: f64 = 4.909093465297727e-91;
 
 /// Isotropic integral of g(s)/r(s)^3 over [lo, hi], 0 <= lo <= hi, g linear with the given
 /// endpoint values (both >= 0), r = sqrt(h^2 + s^2).
