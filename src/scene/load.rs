@@ -56,7 +56,7 @@ pub enum ErrorKind {
     #[error("not a regular file (a directory?): expected a TOML scene file")]
     NotAFile,
     /// The text is not valid TOML.
-    #[error("TOML syntax error: {0}")]
+    #[error("TOML syntax error: {0} (expected a valid TOML scene file)")]
     Syntax(String),
     /// Valid TOML, but an unknown key, a wrong type or a missing key.
     #[error("{0}")]
