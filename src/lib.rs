@@ -21,3 +21,4 @@ pub mod rng;
 pub mod rob;
 pub mod scene;
 pub mod shadows;
+pub mod stability;

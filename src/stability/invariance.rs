@@ -1,0 +1,279 @@
+//! Case 15: a shipped scene translated by 1e6 and scaled by 1e-6 and 1e6, in code and
+//! through the loader's `transform`, renders to the same image within 1/255 (analytic
+//! shadows), and the buffer's visible intervals agree within 1e-9 of the light.
+
+use glam::DVec3;
+
+use super::{sym_diff, Checker};
+use crate::render::{self, primary};
+use crate::rob::{Occluders, QueryCounters, Rob, RobOptions};
+use crate::scene::{self, Scene};
+use crate::shadows::{Accel, AccelOptions, Method};
+
+/// The shipped teapot-grid scene (scenes/teapot-grid.toml).
+pub const TEAPOT_GRID: &str = include_str!("../../scenes/teapot-grid.toml");
+
+/// `scene` mapped by `p -> k p + t`: the origin, lights and camera in f64, the
+/// origin-relative f32 vertices scaled (exact for powers of two, rounded otherwise), the
+/// intensity multiplied by k so that the irradiance, which scales as I0 / k, is unchanged.
+pub fn transformed(s: &Scene, t: DVec3, k: f64) -> Scene {
+    let mut o = s.clone();
+    for m in &mut o.meshes {
+        for p in &mut m.positions {
+            *p = p.map(|c| (c as f64 * k) as f32);
+        }
+    }
+    o.origin = s.origin * k + t;
+    for l in &mut o.lights {
+        l.a = l.a * k + t;
+        l.b = l.b * k + t;
+        l.intensity *= k;
+    }
+    o.camera.eye = s.camera.eye * k + t;
+    o.camera.look_at = s.camera.look_at * k + t;
+    o
+}
+
+/// The scene text with every mesh given `transform = { scale = k, translate = t }` (after
+/// its own rotation) and the lights and camera moved to match: the transform done by the
+/// loader.
+pub fn transformed_text(text: &str, t: DVec3, k: f64) -> String {
+    let mut doc: toml::Table = text.parse().expect("shipped scene parses");
+    let map = |v: &mut toml::Value| {
+        if let Some(a) = v.as_array_mut() {
+            let p: Vec<f64> = a
+                .iter()
+                .map(|x| {
+                    x.as_float()
+                        .or(x.as_integer().map(|i| i as f64))
+                        .unwrap_or(0.0)
+                })
+                .collect();
+            let q = DVec3::new(p[0], p[1], p[2]) * k + t;
+            *a = vec![q.x.into(), q.y.into(), q.z.into()];
+        }
+    };
+    if let Some(cam) = doc.get_mut("camera").and_then(|c| c.as_table_mut()) {
+        for key in ["eye", "look_at"] {
+            if let Some(v) = cam.get_mut(key) {
+                map(v);
+            }
+        }
+    }
+    for l in doc
+        .get_mut("light")
+        .and_then(|l| l.as_array_mut())
+        .into_iter()
+        .flatten()
+    {
+        if let Some(l) = l.as_table_mut() {
+            for key in ["a", "b"] {
+                if let Some(v) = l.get_mut(key) {
+                    map(v);
+                }
+            }
+            let i = l.get("intensity").and_then(|i| i.as_float()).unwrap_or(1.0);
+            l.insert("intensity".into(), (i * k).into());
+        }
+    }
+    for m in doc
+        .get_mut("mesh")
+        .and_then(|m| m.as_array_mut())
+        .into_iter()
+        .flatten()
+    {
+        if let Some(m) = m.as_table_mut() {
+            let tr = m
+                .entry("transform")
+                .or_insert_with(|| toml::Table::new().into());
+            if let Some(tr) = tr.as_table_mut() {
+                tr.insert("scale".into(), k.into());
+                tr.insert("translate".into(), vec![t.x, t.y, t.z].into());
+            }
+        }
+    }
+    doc.to_string()
+}
+
+fn analytic(s: &Scene) -> Method {
+    Method::Analytic {
+        accel: Accel::Rob,
+        opts: AccelOptions {
+            rob: RobOptions {
+                sectors: s.render.sectors,
+                bands: s.render.bands,
+                cull: true,
+                outside: vec![s.camera.eye],
+            },
+            grid: 50,
+        },
+    }
+}
+
+fn image(s: &Scene) -> Vec<u8> {
+    let (f, _) = render::render(s, &analytic(s), 1, &|_| {}).expect("render");
+    f.to_srgb8(0.0)
+}
+
+/// Rounds to a multiple of 2^-32, so that adding a translation of up to 2^20 is exact.
+fn snap(v: DVec3) -> DVec3 {
+    let k = (1u64 << 32) as f64;
+    (v * k).round() / k
+}
+
+/// The visible sets of `rob` at `xs`.
+fn query(rob: &Rob, xs: impl Iterator<Item = DVec3>) -> Vec<Vec<[f64; 2]>> {
+    let mut c = QueryCounters::default();
+    xs.map(|x| {
+        let mut out = Vec::new();
+        rob.visible(x, &mut out, &mut c);
+        out
+    })
+    .collect()
+}
+
+/// Runs the comparisons of case 15 at a `w` x `h` image.
+///
+/// The untransformed scene's origin, light, camera and receivers are first rounded to
+/// multiples of 2^-32, so that the translation by 1e6 (an integer below 2^20) is exact and
+/// every difference measured is the library's, not the input's. Two interval comparisons:
+/// - raw, for the exact transforms (translation by 1e6, scales 2^-20 and 2^20): the moved
+///   scene's buffer against the original's, at the moved receivers;
+/// - mapped back, for every transform (scales 1e-6 and 1e6 round the f32 vertices, 6e-8
+///   relative, and the loader places and rounds them itself): the moved scene's buffer
+///   against a buffer of the same rounded geometry mapped back to the original place and
+///   size in f64. Both within 1e-9 of the light.
+///
+/// Not tested: translation by 1e6 combined with the scale 1e-6. The light is then 1.3e-6
+/// long at 1e6, where f64 world coordinates resolve 1.2e-10, 1e-4 of its length: no
+/// world-space f64 representation can hold that scene to 1e-9.
+pub fn check(chk: &mut Checker, w: u32, h: u32) {
+    let mut base = scene::load_str(
+        TEAPOT_GRID,
+        std::path::Path::new("."),
+        std::path::Path::new("teapot-grid.toml"),
+    )
+    .expect("shipped scene loads");
+    base.camera.width = w;
+    base.camera.height = h;
+    base.origin = snap(base.origin);
+    for l in &mut base.lights {
+        l.a = snap(l.a);
+        l.b = snap(l.b);
+    }
+    base.camera.eye = snap(base.camera.eye);
+    base.camera.look_at = snap(base.camera.look_at);
+    let img0 = image(&base);
+    let prepared = render::prepare(&base).expect("embree");
+    let g = primary::trace(&base, &prepared.embree, &prepared.geom_mesh, 1, &|_| {});
+    let xs: Vec<DVec3> = g.receivers().0.iter().map(|r| snap(r.x)).collect();
+    let rob0 = Rob::build(
+        &base.lights[0],
+        &Occluders::from_scene(&base),
+        &RobOptions::default(),
+    );
+    let vis0 = query(&rob0, xs.iter().copied());
+    let t6 = DVec3::splat(1e6);
+    let p20 = (1u64 << 20) as f64;
+    // (name, translation, scale, through the loader, exact)
+    let variants: [(&str, DVec3, f64, bool, bool); 8] = [
+        ("translate 1e6", t6, 1.0, false, true),
+        ("scale 2^-20", DVec3::ZERO, 1.0 / p20, false, true),
+        ("scale 2^20", DVec3::ZERO, p20, false, true),
+        ("scale 1e-6", DVec3::ZERO, 1e-6, false, false),
+        ("scale 1e6", DVec3::ZERO, 1e6, false, false),
+        ("translate 1e6", t6, 1.0, true, false),
+        ("scale 1e-6", DVec3::ZERO, 1e-6, true, false),
+        ("scale 1e6", DVec3::ZERO, 1e6, true, false),
+    ];
+    for (what, t, k, loader, exact) in variants {
+        let how = if loader { "loader" } else { "code" };
+        let s = if loader {
+            let text = transformed_text(TEAPOT_GRID, t, k);
+            let mut s = scene::load_str(
+                &text,
+                std::path::Path::new("."),
+                std::path::Path::new("moved.toml"),
+            )
+            .expect("transformed scene loads");
+            s.camera.width = w;
+            s.camera.height = h;
+            s
+        } else {
+            transformed(&base, t, k)
+        };
+        let img = if loader {
+            // The loader's scene is not snapped: compare with the unsnapped original.
+            let mut b = scene::load_str(
+                TEAPOT_GRID,
+                std::path::Path::new("."),
+                std::path::Path::new("teapot-grid.toml"),
+            )
+            .expect("loads");
+            b.camera.width = w;
+            b.camera.height = h;
+            (image(&s), image(&b))
+        } else {
+            (image(&s), img0.clone())
+        };
+        // 1/255: one step of the 8-bit encoding.
+        let worst = img
+            .0
+            .iter()
+            .zip(&img.1)
+            .map(|(a, b)| (*a as i32 - *b as i32).abs())
+            .max()
+            .unwrap_or(0);
+        chk.err(
+            &format!("{what} ({how}): image"),
+            worst as f64 / 255.0,
+            1.0 / 255.0,
+        );
+
+        let rob = Rob::build(
+            &s.lights[0],
+            &Occluders::from_scene(&s),
+            &RobOptions::default(),
+        );
+        let moved: Vec<DVec3> = xs.iter().map(|&x| x * k + t).collect();
+        let vis = query(&rob, moved.iter().copied());
+        for vi in &vis {
+            for iv in vi {
+                chk.finite(what, iv[0]);
+                chk.finite(what, iv[1]);
+            }
+        }
+        let worst_of = |a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]| {
+            a.iter()
+                .zip(b)
+                .map(|(a, b)| sym_diff(a, b))
+                .fold(0.0, f64::max)
+        };
+        if exact {
+            // The exact transforms change no input: only the library's own rounding is
+            // left (frame coordinates ~1e-15 relative, amplified by the projection).
+            chk.err(
+                &format!(
+                    "{what} ({how}): raw visible intervals, {} receivers",
+                    xs.len()
+                ),
+                worst_of(&vis, &vis0),
+                1e-9,
+            );
+        }
+        // Mapped back: the same (rounded) geometry at the original place and size, in f64.
+        let back = |p: DVec3| (p - t) / k;
+        let d0 = (s.origin - t) / k;
+        let tris: Vec<[DVec3; 3]> = Occluders::from_scene(&s)
+            .tris
+            .iter()
+            .map(|tr| tr.map(|p| d0 + p / k))
+            .collect();
+        let mut l = s.lights[0].clone();
+        l.a = back(l.a);
+        l.b = back(l.b);
+        let rob_ref = Rob::build(&l, &Occluders::from_triangles(tris), &RobOptions::default());
+        let vis_ref = query(&rob_ref, moved.iter().map(|&x| back(x)));
+        chk.err(&format!("{what} ({how}): visible intervals against the same geometry mapped back, {} receivers", xs.len()), worst_of(&vis, &vis_ref), 1e-9);
+    }
+}
