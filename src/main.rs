@@ -31,6 +31,50 @@ enum Command {
     Render(RenderArgs),
     /// Shadow queries at the receiver points of a CSV file; CSV on stdout.
     Probe(ProbeArgs),
+    /// Run the stiff and extreme cases (docs/stability.md) against their independent
+    /// answers: a table on stdout, CSV in --out; exit 2 if a case fails.
+    Stability(StabilityArgs),
+}
+
+#[derive(Args)]
+struct StabilityArgs {
+    /// Folder to write stability.csv into (created if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Only these case numbers, comma-separated (default: all 19).
+    #[arg(long, value_delimiter = ',')]
+    cases: Vec<u32>,
+}
+
+fn run_stability(a: StabilityArgs) -> anyhow::Result<()> {
+    use penumbra::stability;
+    let rows: Vec<_> = if a.cases.is_empty() {
+        stability::run_all()
+    } else {
+        a.cases
+            .iter()
+            .map(|&n| {
+                stability::run(n).with_context(|| {
+                    format!(
+                        "--cases {n}: expected a case number from 1 to {}",
+                        stability::CASES.len()
+                    )
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    print!("{}", stability::table(&rows));
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+        let path = dir.join("stability.csv");
+        std::fs::write(&path, stability::csv(&rows))
+            .with_context(|| format!("{}: cannot write the CSV", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    let failed = rows.iter().filter(|r| !r.passed()).count();
+    anyhow::ensure!(failed == 0, "{failed} case(s) failed");
+    Ok(())
 }
 
 /// Options shared by commands that compute shadows.
@@ -248,6 +292,7 @@ fn main() -> ExitCode {
     let r = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),
+        Command::Stability(a) => run_stability(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
