@@ -86,6 +86,29 @@ impl LightPlane {
     #[inline]
     pub fn hidden(&self, q0: [f64; 2], q1: [f64; 2]) -> Option<[f64; 2]> {
         let (r_p, z_p) = (self.r_p, self.z_p);
+        // A segment on a line through P projects to one point: nothing hidden. When P lies
+        // in the occluder's plane (a receiver on its own surface with no offset) the exact
+        // section is on such a line, but the computed one is only within rounding of it, and
+        // its projection is then arbitrary (the buffer's trapezia and the brute-force
+        // triangles gave different intervals). Within 64 ulps of collinear counts as on it:
+        // that is a receiver within ~1e-14 of the segment's distance from the plane.
+        let (ax, az) = (q0[0] - r_p, q0[1] - z_p);
+        let (bx, bz) = (q1[0] - r_p, q1[1] - z_p);
+        let (la, lb) = (ax.hypot(az), bx.hypot(bz));
+        let cross = ax * bz - az * bx;
+        if !(cross.abs() > 64.0 * f64::EPSILON * (la * lb)) {
+            return None;
+        }
+        // Likewise an end within rounding of P (a receiver on the occluder's edge): the
+        // section then starts at P, and its image is one point.
+        let scale = r_p
+            .hypot(z_p)
+            .max(q0[0].hypot(q0[1]))
+            .max(q1[0].hypot(q1[1]))
+            .max(1.0);
+        if la.min(lb) <= 64.0 * f64::EPSILON * scale {
+            return None;
+        }
         let f = |q: [f64; 2]| -> [f64; 3] {
             let w = r_p - q[0];
             let dz = (q[1] - z_p) * r_p;

@@ -146,12 +146,26 @@ impl Occluders {
                     }
                 }
             }
-            out.push(t.map(|p| frame.to_frame_from(self.origin, p)));
+            let f = t.map(|p| frame.to_frame_from(self.origin, p));
+            // A triangle with a non-finite coordinate, or one so far out (beyond 1e100 light
+            // half-lengths) that products of three coordinates could overflow, is ignored:
+            // it cannot be clipped exactly, and hides nothing from a finite receiver. (The
+            // loader never produces one: its vertices are finite f32.)
+            if !f
+                .iter()
+                .all(|p| p.is_finite() && p.abs().max_element() <= FAR)
+            {
+                continue;
+            }
+            out.push(f);
             idx.push(i as u32);
         }
         (out, idx, culled)
     }
 }
+
+/// Largest frame coordinate of a triangle the clippers accept (see `in_frame`).
+const FAR: f64 = 1e100;
 
 /// Solid angle of triangle t seen from p (Van Oosterom and Strackee 1983), signed by
 /// orientation.
