@@ -1,0 +1,216 @@
+//! Every error a user can reach from the command line ends in a clear message on stderr
+//! and exit code 2, without a panic, and a failed render leaves no partial image and never
+//! overwrites an existing one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("penumbra-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 8\nheight = 8\n\
+                     [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
+
+fn scene_with(d: &Path, mesh: &str) -> PathBuf {
+    let p = d.join("scene.toml");
+    std::fs::write(&p, format!("{SCENE}[[mesh]]\n{mesh}\n")).unwrap();
+    p
+}
+
+/// Runs penumbra; asserts exit code 2, no panic, and that stderr holds every `needle`.
+fn fails(args: &[&str], needles: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_penumbra"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?}: exit {:?}, stderr:\n{err}",
+        out.status
+    );
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks `{n}`:\n{err}");
+    }
+    err
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn missing_scene_file() {
+    let d = dir("missing");
+    let p = d.join("absent.toml");
+    fails(
+        &["render", s(&p)],
+        &[s(&p), "cannot read the scene file", "expected"],
+    );
+    fails(&["probe", s(&p), "--points", s(&p)], &[s(&p)]);
+}
+
+#[test]
+fn directory_as_scene() {
+    let d = dir("directory");
+    fails(
+        &["render", s(&d)],
+        &[s(&d), "not a regular file", "expected"],
+    );
+}
+
+#[test]
+fn truncated_obj() {
+    let d = dir("truncated");
+    std::fs::write(d.join("t.obj"), "v 0 0 0\nv 1 0 0\nv 0 1").unwrap();
+    let p = scene_with(&d, "obj = \"t.obj\"");
+    fails(
+        &["render", s(&p), "-o", s(&d.join("o.png"))],
+        &["scene.toml", "t.obj", "expected"],
+    );
+    assert!(!d.join("o.png").exists());
+}
+
+#[test]
+fn obj_faces_index_missing_vertices() {
+    let d = dir("badindex");
+    std::fs::write(d.join("b.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    let p = scene_with(&d, "obj = \"b.obj\"");
+    fails(
+        &["render", s(&p), "-o", s(&d.join("o.png"))],
+        &["b.obj:4", "expected"],
+    );
+}
+
+#[test]
+fn toml_type_error_names_line_and_column() {
+    let d = dir("type");
+    let p = d.join("scene.toml");
+    std::fs::write(
+        &p,
+        SCENE.replace("width = 8", "width = \"eight\"") + "[[mesh]]\ngenerator = \"plane\"\n",
+    )
+    .unwrap();
+    fails(
+        &["render", s(&p)],
+        &["scene.toml:4:9", "invalid type", "expected u32"],
+    );
+}
+
+#[test]
+fn output_in_a_missing_folder() {
+    let d = dir("outmissing");
+    let p = scene_with(&d, "generator = \"plane\"");
+    let o = d.join("nowhere").join("o.png");
+    fails(
+        &["render", s(&p), "-q", "-o", s(&o)],
+        &[
+            "nowhere",
+            "does not exist",
+            "expected an existing, writable folder",
+        ],
+    );
+    assert!(!o.exists() && !d.join("nowhere").exists());
+}
+
+#[test]
+fn failed_render_leaves_existing_image_alone() {
+    let d = dir("keep");
+    let o = d.join("o.png");
+    std::fs::write(&o, b"previous image").unwrap();
+    // A scene error, a bad value, and an encoder refusal (unknown format, also existing).
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[camera\n").unwrap();
+    fails(&["render", s(&bad), "-o", s(&o)], &["bad.toml:1:"]);
+    let p = scene_with(&d, "generator = \"plane\"");
+    fails(&["render", s(&p), "-o", s(&o), "--spp", "0"], &["--spp 0"]);
+    let j = d.join("o.jpg");
+    std::fs::write(&j, b"previous jpg").unwrap();
+    fails(
+        &["render", s(&p), "-q", "-o", s(&j)],
+        &[
+            "unknown image format",
+            "expected a path ending in .png or .exr",
+        ],
+    );
+    assert_eq!(std::fs::read(&o).unwrap(), b"previous image");
+    assert_eq!(std::fs::read(&j).unwrap(), b"previous jpg");
+    // No temporary file left behind.
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.to_string_lossy().ends_with(".tmp")),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn resolution_too_large_names_the_limit() {
+    let d = dir("huge");
+    let p = scene_with(&d, "generator = \"plane\"");
+    fails(
+        &["render", s(&p), "--width", "65536", "--height", "65536"],
+        &["268435456"],
+    );
+    fails(
+        &["render", s(&p), "--width", "70000"],
+        &["--width 70000", "65536"],
+    );
+    // And in the file: 40000 x 40000 (1.6e9 pixels).
+    let f = d.join("big.toml");
+    std::fs::write(
+        &f,
+        SCENE.replace("width = 8\nheight = 8", "width = 40000\nheight = 40000")
+            + "[[mesh]]\ngenerator = \"plane\"\n",
+    )
+    .unwrap();
+    fails(&["render", s(&f)], &["big.toml:", "268435456"]);
+}
+
+#[test]
+fn bad_cli_values() {
+    let d = dir("values");
+    let p = scene_with(&d, "generator = \"plane\"");
+    let o = d.join("o.png");
+    let (p, o) = (s(&p), s(&o));
+    fails(
+        &["render", p, "-o", o, "--samples", "0"],
+        &["--samples 0", "expected"],
+    );
+    fails(
+        &["render", p, "-o", o, "--spp", "0"],
+        &["--spp 0", "expected"],
+    );
+    fails(
+        &["render", p, "-o", o, "--threads", "0"],
+        &["--threads 0", "expected"],
+    );
+    fails(
+        &["render", p, "-o", o, "--method", "fast"],
+        &["fast", "rob"],
+    );
+    fails(
+        &["render", p, "-o", o, "--shadows", "soft"],
+        &["soft", "analytic"],
+    );
+    fails(
+        &["render", p, "-o", o, "--sampling", "sobol"],
+        &["sobol", "stratified"],
+    );
+    fails(&["render", p, "-o", o, "--samples", "-3"], &["-3"]);
+    fails(
+        &["render", p, "-o", o, "--exposure", "nan"],
+        &["--exposure", "finite"],
+    );
+    fails(&["stability", "--cases", "99"], &["--cases 99", "expected"]);
+    assert!(!Path::new(o).exists());
+}
