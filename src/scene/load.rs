@@ -34,6 +34,8 @@ pub const MAX_SPP: u32 = 4096;
 pub const MAX_SECTORS_OR_BANDS: u32 = 65536;
 /// Largest accepted `sectors * bands` (2^26).
 pub const MAX_BUFFER_CELLS: u64 = 1 << 26;
+/// Largest accepted number of triangles in a scene, over all meshes.
+pub const MAX_SCENE_TRIANGLES: u64 = generators::MAX_TRIANGLES;
 /// Albedo of meshes that have neither a scene material nor an MTL Kd.
 pub const DEFAULT_ALBEDO: [f32; 3] = [0.8, 0.8, 0.8];
 
@@ -192,8 +194,22 @@ pub fn load_str_with_report(
         ));
     }
     let mut pending = Vec::with_capacity(desc.mesh.len());
+    let mut total = 0u64;
     for (i, m) in desc.mesh.iter().enumerate() {
-        pending.push(mesh(&cx, base_dir, i, m, &mut report)?);
+        let p = mesh(&cx, base_dir, i, m, &mut report)?;
+        // A scene-wide bound, checked after each mesh (each is bounded by the generators'
+        // and the OBJ reader's own limits), so that many large meshes cannot exhaust memory.
+        total += p.raws.iter().map(|r| r.indices.len() as u64).sum::<u64>();
+        if total > MAX_SCENE_TRIANGLES {
+            return Err(cx.err(
+                Some(p.span.clone()),
+                Some(p.ctx.clone()),
+                ErrorKind::Invalid(format!(
+                    "the scene would hold {total} triangles: expected at most {MAX_SCENE_TRIANGLES} in all"
+                )),
+            ));
+        }
+        pending.push(p);
     }
     // Vertices are stored in f32 relative to the centre of the placed geometry, so that a
     // scene far from the world origin keeps the precision of one near it.
