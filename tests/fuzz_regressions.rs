@@ -32,8 +32,8 @@ fn oversized_generated_mesh_is_refused_before_allocation() {
         std::path::Path::new("."),
         std::path::Path::new("big.toml"),
     )
-    .err()
-    .expect("refused")
+    .map(|_| ())
+    .expect_err("refused")
     .to_string();
     assert!(e.starts_with("big.toml:") && e.contains("limit"), "{e}");
     assert!(t.elapsed().as_secs() < 5);
