@@ -257,7 +257,7 @@ fn vs_sampled(
     }
 }
 
-/// Case 1: h/L from 1e-3 to 1e-12: the closed forms against the quadrature of
+/// Case 1: h/L from 1 to 1e-12 (twelve decades): the closed forms against the quadrature of
 /// reference.rs, and (isotropic, symmetric) against `L / (h sqrt(h^2 + L^2/4))`.
 fn case01(chk: &mut Checker) {
     let far = Occluders::from_triangles(vec![[
@@ -273,7 +273,7 @@ fn case01(chk: &mut Checker) {
     for em in EMISSIONS {
         let l = z_light(-0.5, 0.5, em);
         let rob = Rob::build(&l, &far, &RobOptions::default());
-        for k in 3..=12 {
+        for k in 0..=12 {
             for m in [1.0, 3.7] {
                 let h = m * 10f64.powi(-k);
                 for z in [0.0, 0.25, -0.49] {

@@ -176,8 +176,11 @@ pub fn check(chk: &mut Checker, w: u32, h: u32) {
     let t6 = DVec3::splat(1e6);
     let p20 = (1u64 << 20) as f64;
     // (name, translation, scale, through the loader, exact)
-    let variants: [(&str, DVec3, f64, bool, bool); 8] = [
+    let variants: [(&str, DVec3, f64, bool, bool); 12] = [
+        ("translate 1e3", DVec3::splat(1e3), 1.0, false, true),
         ("translate 1e6", t6, 1.0, false, true),
+        ("scale 1e-3", DVec3::ZERO, 1e-3, false, false),
+        ("scale 1e3", DVec3::ZERO, 1e3, false, false),
         ("scale 2^-20", DVec3::ZERO, 1.0 / p20, false, true),
         ("scale 2^20", DVec3::ZERO, p20, false, true),
         ("scale 1e-6", DVec3::ZERO, 1e-6, false, false),
@@ -185,6 +188,7 @@ pub fn check(chk: &mut Checker, w: u32, h: u32) {
         ("translate 1e6", t6, 1.0, true, false),
         ("scale 1e-6", DVec3::ZERO, 1e-6, true, false),
         ("scale 1e6", DVec3::ZERO, 1e6, true, false),
+        ("translate 1e6, scale 2^20", t6, p20, false, true),
     ];
     for (what, t, k, loader, exact) in variants {
         let how = if loader { "loader" } else { "code" };
