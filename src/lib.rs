@@ -22,4 +22,5 @@ pub mod rng;
 pub mod rob;
 pub mod scene;
 pub mod shadows;
+pub mod stability;
 pub mod stats;

@@ -41,6 +41,9 @@ enum Command {
     /// The seed's comparison: the ray-oriented buffer against the light buffer, the 3D
     /// grid and their combination, on the same receivers (a table, or CSV with --csv).
     Stats(StatsArgs),
+    /// Run the stiff and extreme cases (docs/stability.md) against their independent
+    /// answers: a table on stdout, CSV in --out; exit 2 if a case fails.
+    Stability(StabilityArgs),
 }
 
 #[derive(Args)]
@@ -120,6 +123,47 @@ struct CompareArgs {
     /// No progress bars.
     #[arg(short, long)]
     quiet: bool,
+}
+
+#[derive(Args)]
+struct StabilityArgs {
+    /// Folder to write stability.csv into (created if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Only these case numbers, comma-separated (default: all 19).
+    #[arg(long, value_delimiter = ',')]
+    cases: Vec<u32>,
+}
+
+fn run_stability(a: StabilityArgs) -> anyhow::Result<()> {
+    use penumbra::stability;
+    let rows: Vec<_> = if a.cases.is_empty() {
+        stability::run_all()
+    } else {
+        a.cases
+            .iter()
+            .map(|&n| {
+                stability::run(n).with_context(|| {
+                    format!(
+                        "--cases {n}: expected a case number from 1 to {}",
+                        stability::CASES.len()
+                    )
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    print!("{}", stability::table(&rows));
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+        let path = dir.join("stability.csv");
+        std::fs::write(&path, stability::csv(&rows))
+            .with_context(|| format!("{}: cannot write the CSV", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    let failed = rows.iter().filter(|r| !r.passed()).count();
+    anyhow::ensure!(failed == 0, "{failed} case(s) failed");
+    Ok(())
 }
 
 /// Options shared by commands that compute shadows.
@@ -521,6 +565,7 @@ fn main() -> ExitCode {
             Ok(false) => return ExitCode::from(1),
             Err(e) => Err(e),
         },
+        Command::Stability(a) => run_stability(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -37,6 +37,17 @@ impl LightPlane {
         })
     }
 
+    /// The sliver threshold for this receiver: `SLIVER` times its distance from the light's
+    /// centre in frame units (at least 1). Frame coordinates carry rounding relative to
+    /// their size, and a receiver D half-lengths away sees occluders whose coordinates are
+    /// ~D: the gap that rounding leaves between two triangles sharing an edge grows like D
+    /// (measured: 2.3e-10 of the light at D = 4e6, where a fixed 1e-13 let light leak
+    /// through a closed square under a light 1e-6 long).
+    #[inline]
+    pub fn sliver(&self) -> f64 {
+        SLIVER * self.r_p.hypot(self.z_p).max(1.0)
+    }
+
     /// Signed distance of a frame point from the plane containing the axis and P.
     #[inline]
     pub fn delta(&self, x: DVec3) -> f64 {
@@ -80,6 +91,29 @@ impl LightPlane {
     #[inline]
     pub fn hidden(&self, q0: [f64; 2], q1: [f64; 2]) -> Option<[f64; 2]> {
         let (r_p, z_p) = (self.r_p, self.z_p);
+        // A segment on a line through P projects to one point: nothing hidden. When P lies
+        // in the occluder's plane (a receiver on its own surface with no offset) the exact
+        // section is on such a line, but the computed one is only within rounding of it, and
+        // its projection is then arbitrary (the buffer's trapezia and the brute-force
+        // triangles gave different intervals). Within 64 ulps of collinear counts as on it:
+        // that is a receiver within ~1e-14 of the segment's distance from the plane.
+        let (ax, az) = (q0[0] - r_p, q0[1] - z_p);
+        let (bx, bz) = (q1[0] - r_p, q1[1] - z_p);
+        let (la, lb) = (ax.hypot(az), bx.hypot(bz));
+        let cross = ax * bz - az * bx;
+        if !(cross.abs() > 64.0 * f64::EPSILON * (la * lb)) {
+            return None;
+        }
+        // Likewise an end within rounding of P (a receiver on the occluder's edge): the
+        // section then starts at P, and its image is one point.
+        let scale = r_p
+            .hypot(z_p)
+            .max(q0[0].hypot(q0[1]))
+            .max(q1[0].hypot(q1[1]))
+            .max(1.0);
+        if la.min(lb) <= 64.0 * f64::EPSILON * scale {
+            return None;
+        }
         let f = |q: [f64; 2]| -> [f64; 3] {
             let w = r_p - q[0];
             let dz = (q[1] - z_p) * r_p;
@@ -124,9 +158,16 @@ impl LightPlane {
 pub const SLIVER: f64 = 1e-13;
 
 /// Removes [lo, hi] from a sorted list of disjoint visible intervals; returns the measure
-/// removed (0 when the hidden interval missed every visible one).
+/// removed (0 when the hidden interval missed every visible one). Pieces left shorter than
+/// `SLIVER` are dropped.
 #[inline]
 pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
+    subtract_within(visible, lo, hi, SLIVER)
+}
+
+/// `subtract` with the sliver threshold of the receiver (`LightPlane::sliver`).
+#[inline]
+pub fn subtract_within(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64, sliver: f64) -> f64 {
     // Fast path: nothing overlaps.
     let first = visible.partition_point(|iv| iv[1] <= lo);
     if first == visible.len() || visible[first][0] >= hi {
@@ -139,8 +180,8 @@ pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
         removed += b.min(hi) - a.max(lo);
         let left = [a, lo];
         let right = [hi, b];
-        let keep_left = left[1] - left[0] >= SLIVER;
-        let keep_right = right[1] - right[0] >= SLIVER;
+        let keep_left = left[1] - left[0] >= sliver;
+        let keep_right = right[1] - right[0] >= sliver;
         match (keep_left, keep_right) {
             (true, true) => {
                 visible[i] = left;
