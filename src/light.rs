@@ -344,30 +344,7 @@ pub fn tube_half(h: f64, lo: f64, hi: f64, g_lo: f64, g_hi: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n, f64).
-    fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-        let mut out = Vec::with_capacity(n);
-        for i in 0..n {
-            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-            let mut dp = 0.0;
-            for _ in 0..100 {
-                let (mut p0, mut p1) = (1.0, x);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                let dx = p1 / dp;
-                x -= dx;
-                if dx.abs() < 1e-16 {
-                    break;
-                }
-            }
-            out.push((x, 2.0 / ((1.0 - x * x) * dp * dp)));
-        }
-        out
-    }
+    use crate::stability::reference::gauss_legendre;
 
     /// Quadrature of f over [lo, hi] (0 <= lo), on panels that grow geometrically away from
     /// the foot at 0 so that the 1/r^k peak of width h is resolved at every h.

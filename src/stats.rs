@@ -41,6 +41,7 @@ use rayon::prelude::*;
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::Kernel;
 use crate::render::{self, primary, RenderError};
+use crate::report::compare::median;
 use crate::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions, VisibleSet};
 use crate::scene::load::{MAX_BUFFER_CELLS, MAX_SECTORS_OR_BANDS};
 use crate::scene::Scene;
@@ -468,18 +469,6 @@ fn check(res: Resolution) -> Result<(), StatsError> {
             Err(ResolutionError::Grid(g).into())
         }
         _ => Ok(()),
-    }
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        0.0
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 

@@ -7,22 +7,7 @@ use penumbra::rng::Rng;
 use penumbra::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions};
 use proptest::prelude::*;
 
-/// Measure of the symmetric difference of two interval sets on [0, 1].
-fn sym_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let mut pts: Vec<f64> = a.iter().chain(b).flat_map(|iv| [iv[0], iv[1]]).collect();
-    pts.sort_by(f64::total_cmp);
-    let inside = |s: &[[f64; 2]], x: f64| s.iter().any(|iv| iv[0] <= x && x <= iv[1]);
-    pts.windows(2)
-        .map(|w| {
-            let m = 0.5 * (w[0] + w[1]);
-            if inside(a, m) != inside(b, m) {
-                w[1] - w[0]
-            } else {
-                0.0
-            }
-        })
-        .sum()
-}
+use penumbra::stability::sym_diff;
 
 /// Largest distance from an endpoint of one set to the nearest endpoint of the other,
 /// ignoring intervals shorter than `tol` (slivers whose existence is a matter of rounding).

@@ -516,7 +516,8 @@ fn analytic_once(
     Ok((times, result, frame))
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// Median of a sample (0 for an empty one).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n == 0 {

@@ -7,7 +7,7 @@ use glam::DVec3;
 use crate::light::{Emission, LinearLight};
 
 /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n).
-fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     (0..n)
         .map(|i| {
             let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
