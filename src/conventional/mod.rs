@@ -32,9 +32,9 @@ use std::cell::RefCell;
 use glam::DVec3;
 
 use crate::light::LinearLight;
-use crate::rob::brute::clip_triangle;
+use crate::rob::brute::clip_triangles;
 use crate::rob::buffer::{to_light_parameter, visible_on_axis};
-use crate::rob::clip::{subtract_within, LightPlane};
+use crate::rob::clip::LightPlane;
 use crate::rob::frame::LightFrame;
 use crate::rob::occluders::Occluders;
 use crate::rob::pieces::{axis_contact, AxisContact};
@@ -136,21 +136,7 @@ impl Prepared {
         out: &mut Vec<[f64; 2]>,
         c: &mut QueryCounters,
     ) {
-        out.clear();
-        out.push([-1.0, 1.0]);
-        for &t in ids {
-            let Some([lo, hi]) = clip_triangle(lp, &self.tris[t as usize]) else {
-                continue;
-            };
-            c.passed += 1;
-            c.clipped += 1;
-            if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
-                c.hid += 1;
-                if out.is_empty() {
-                    break;
-                }
-            }
-        }
+        clip_triangles(lp, ids.iter().map(|&t| &self.tris[t as usize]), out, c);
     }
 
     /// The whole query around a selection `select(lp, scratch)` that leaves the

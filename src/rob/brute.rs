@@ -56,25 +56,38 @@ impl Brute {
         match LightPlane::of(p) {
             None => visible_on_axis(p.z, self.axis_hits.iter().copied(), out),
             Some(lp) => {
-                out.clear();
-                out.push([-1.0, 1.0]);
-                for t in &self.tris {
-                    c.tested += 1;
-                    let Some([lo, hi]) = clip_triangle(&lp, t) else {
-                        continue;
-                    };
-                    c.passed += 1;
-                    c.clipped += 1;
-                    if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
-                        c.hid += 1;
-                        if out.is_empty() {
-                            break;
-                        }
-                    }
-                }
+                c.tested += self.tris.len() as u64;
+                clip_triangles(&lp, self.tris.iter(), out, c);
             }
         }
         to_light_parameter(out);
+    }
+}
+
+/// Light clipping of whole triangles (frame z intervals in `out`, which starts as the whole
+/// light), in order, stopping once the light is fully hidden: the clipper shared by the
+/// brute-force reference and the conventional methods. Counts passed (= clipped: a whole
+/// triangle has no finer rejection) and hid.
+pub(crate) fn clip_triangles<'t>(
+    lp: &LightPlane,
+    tris: impl Iterator<Item = &'t [DVec3; 3]>,
+    out: &mut Vec<[f64; 2]>,
+    c: &mut QueryCounters,
+) {
+    out.clear();
+    out.push([-1.0, 1.0]);
+    for t in tris {
+        let Some([lo, hi]) = clip_triangle(lp, t) else {
+            continue;
+        };
+        c.passed += 1;
+        c.clipped += 1;
+        if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {
+            c.hid += 1;
+            if out.is_empty() {
+                break;
+            }
+        }
     }
 }
 
