@@ -159,42 +159,6 @@ struct CellArrays {
 }
 
 impl CellArrays {
-    fn from_entries(e: &[Entry]) -> CellArrays {
-        let (mut a, mut b, mut c, mut d, mut f, mut g) = Default::default();
-        rayon::join(
-            || {
-                rayon::join(
-                    || a = e.iter().map(|x| x.r_min).collect(),
-                    || b = e.iter().map(|x| x.th_min).collect(),
-                )
-            },
-            || {
-                rayon::join(
-                    || {
-                        rayon::join(
-                            || c = e.iter().map(|x| x.th_max).collect(),
-                            || d = e.iter().map(|x| x.phi_max).collect(),
-                        )
-                    },
-                    || {
-                        rayon::join(
-                            || f = e.iter().map(|x| x.psi_max).collect(),
-                            || g = e.iter().map(|x| x.piece).collect(),
-                        )
-                    },
-                )
-            },
-        );
-        CellArrays {
-            r_min: a,
-            th_min: b,
-            th_max: c,
-            phi_max: d,
-            psi_max: f,
-            piece: g,
-        }
-    }
-
     fn len(&self) -> usize {
         self.r_min.len()
     }
@@ -372,21 +336,51 @@ impl Rob {
         let total = acc.min(u32::MAX as u64) as usize;
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
 
-        // Scatter, sector by sector in parallel, each into its own range of entries.
-        let mut entries = vec![Entry::default(); total];
-        let mut slices: Vec<&mut [Entry]> = Vec::with_capacity(n as usize);
-        let mut rest = entries.as_mut_slice();
-        for i in 0..n as usize {
-            let len = (cell_start[(i + 1) * m as usize] - cell_start[i * m as usize]) as usize;
-            let (head, tail) = rest.split_at_mut(len.min(rest.len()));
-            slices.push(head);
-            rest = tail;
+        // Scatter, sector by sector in parallel, straight into the cell arrays: each sector
+        // owns one contiguous range of every array.
+        let mut cells = CellArrays {
+            r_min: vec![0.0; total],
+            th_min: vec![0.0; total],
+            th_max: vec![0.0; total],
+            phi_max: vec![0.0; total],
+            psi_max: vec![0.0; total],
+            piece: vec![0; total],
+        };
+        let lens: Vec<usize> = (0..n as usize)
+            .map(|i| (cell_start[(i + 1) * m as usize] - cell_start[i * m as usize]) as usize)
+            .collect();
+        fn split<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
+            let mut out = Vec::with_capacity(lens.len());
+            for &len in lens {
+                let (head, tail) = v.split_at_mut(len.min(v.len()));
+                out.push(head);
+                v = tail;
+            }
+            out
         }
-        slices
+        let c = &mut cells;
+        let (r, t0, t1, ph, ps, pc) = (
+            split(&mut c.r_min, &lens),
+            split(&mut c.th_min, &lens),
+            split(&mut c.th_max, &lens),
+            split(&mut c.phi_max, &lens),
+            split(&mut c.psi_max, &lens),
+            split(&mut c.piece, &lens),
+        );
+        let mut sectors: Vec<_> = r
+            .into_iter()
+            .zip(t0)
+            .zip(t1)
+            .zip(ph)
+            .zip(ps)
+            .zip(pc)
+            .map(|(((((r, t0), t1), ph), ps), pc)| (r, t0, t1, ph, ps, pc))
+            .collect();
+        sectors
             .par_iter_mut()
             .zip(by_sector.par_iter())
             .enumerate()
-            .for_each(|(i, (out, ss))| {
+            .for_each(|(i, ((r, t0, t1, ph, ps, pc), ss))| {
                 let base = cell_start[i * m as usize] as usize;
                 let mut fill: Vec<usize> = (0..m as usize)
                     .map(|j| cell_start[i * m as usize + j] as usize - base)
@@ -395,17 +389,22 @@ impl Rob {
                     for j in s.bands[0]..=s.bands[1] {
                         if wanted(i * m as usize + j as usize) {
                             let at = &mut fill[j as usize];
-                            if *at < out.len() {
-                                out[*at] = s.entry;
+                            if *at < r.len() {
+                                let e = &s.entry;
+                                r[*at] = e.r_min;
+                                t0[*at] = e.th_min;
+                                t1[*at] = e.th_max;
+                                ph[*at] = e.phi_max;
+                                ps[*at] = e.psi_max;
+                                pc[*at] = e.piece;
                             }
                             *at += 1;
                         }
                     }
                 }
             });
+        drop(sectors);
 
-        let cells = CellArrays::from_entries(&entries);
-        drop(entries);
         let mut rob = Rob {
             frame,
             n,
