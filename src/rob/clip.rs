@@ -21,6 +21,8 @@ pub struct LightPlane {
     pub r_p: f64,
     /// Receiver height.
     pub z_p: f64,
+    /// r_P^2 + z_P^2, the squared distance from the light's centre (for the thresholds).
+    pub d2_p: f64,
 }
 
 impl LightPlane {
@@ -34,6 +36,7 @@ impl LightPlane {
             ey: p.y / r_p,
             r_p,
             z_p: p.z,
+            d2_p: r_p * r_p + p.z * p.z,
         })
     }
 
@@ -45,7 +48,7 @@ impl LightPlane {
     /// through a closed square under a light 1e-6 long).
     #[inline]
     pub fn sliver(&self) -> f64 {
-        SLIVER * self.r_p.hypot(self.z_p).max(1.0)
+        SLIVER * self.d2_p.sqrt().max(1.0)
     }
 
     /// Signed distance of a frame point from the plane containing the axis and P.
@@ -97,21 +100,24 @@ impl LightPlane {
         // its projection is then arbitrary (the buffer's trapezia and the brute-force
         // triangles gave different intervals). Within 64 ulps of collinear counts as on it:
         // that is a receiver within ~1e-14 of the segment's distance from the plane.
+        // Compared through squares (no square roots on this hot path): frame coordinates
+        // beyond 1e100 are dropped before they get here, so nothing overflows.
         let (ax, az) = (q0[0] - r_p, q0[1] - z_p);
         let (bx, bz) = (q1[0] - r_p, q1[1] - z_p);
-        let (la, lb) = (ax.hypot(az), bx.hypot(bz));
+        let (la2, lb2) = (ax * ax + az * az, bx * bx + bz * bz);
         let cross = ax * bz - az * bx;
-        if !(cross.abs() > 64.0 * f64::EPSILON * (la * lb)) {
+        const K: f64 = 64.0 * f64::EPSILON;
+        if !(cross * cross > (K * K) * (la2 * lb2)) {
             return None;
         }
         // Likewise an end within rounding of P (a receiver on the occluder's edge): the
         // section then starts at P, and its image is one point.
-        let scale = r_p
-            .hypot(z_p)
-            .max(q0[0].hypot(q0[1]))
-            .max(q1[0].hypot(q1[1]))
+        let scale2 = self
+            .d2_p
+            .max(q0[0] * q0[0] + q0[1] * q0[1])
+            .max(q1[0] * q1[0] + q1[1] * q1[1])
             .max(1.0);
-        if la.min(lb) <= 64.0 * f64::EPSILON * scale {
+        if la2.min(lb2) <= (K * K) * scale2 {
             return None;
         }
         let f = |q: [f64; 2]| -> [f64; 3] {

@@ -244,6 +244,7 @@ pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact 
 /// tangent to such a cone touches it along a whole ray, which reaches the boundary).
 pub fn span_bounds(p: &Piece, t0: f64, t1: f64) -> (f64, f64, f64) {
     let plane = |t: f64| LightPlane {
+        d2_p: 1.0,
         ex: t.cos(),
         ey: t.sin(),
         r_p: 1.0,
