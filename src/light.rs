@@ -213,12 +213,14 @@ impl Kernel {
         // [1, 2), so that no square or cube of a tiny or huge length under- or overflows
         // (the tube form divides by h^3, which underflows for h < 1e-103).
         let m = self.h.max(q0.abs()).max(q1.abs());
+        // floor(log2 m) read off the exponent field (subnormals read -1023 and clamp).
         let e = if m > 0.0 && m.is_finite() {
-            (m.log2().floor() as i32).clamp(-1021, 1021)
+            (((m.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1021, 1021)
         } else {
             0
         };
-        let k = 2f64.powi(-e);
+        // 2^-e built from its exponent field: 1023 - e lies in [2, 2044], a normal number.
+        let k = f64::from_bits(((1023 - e) as u64) << 52);
         let mut h = self.h * k;
         if self.emission == Emission::Tube && h < TUBE_H_MIN {
             // The tube forms hold terms in 1/h^3 (cancelling against h^2 factors): below

@@ -112,33 +112,40 @@ pub fn shade(
     sample_of_receiver: &[u32],
     shadows: &ShadowResult,
 ) -> Frame {
+    use rayon::prelude::*;
     let spp = g.spp as usize;
     let nl = shadows.lights;
-    let mut radiance = vec![[0f64; 3]; g.samples.len()];
+    // The receiver of each sample (u32::MAX: none), so that pixels shade independently.
+    let mut receiver_of = vec![u32::MAX; g.samples.len()];
     for (ri, &si) in sample_of_receiver.iter().enumerate() {
-        let Some(s) = &g.samples[si as usize] else {
-            continue;
+        receiver_of[si as usize] = ri as u32;
+    }
+    let amb = scene.render.ambient.map(|c| c as f64);
+    let bg = scene.render.background.map(|c| c as f64);
+    let radiance = |si: usize| -> [f64; 3] {
+        let Some(s) = &g.samples[si] else {
+            return bg;
         };
+        let ri = receiver_of[si];
+        if ri == u32::MAX {
+            return [0.0; 3];
+        }
         let mut e = [0f64; 3];
         for (li, l) in scene.lights.iter().enumerate() {
-            let v = shadows.irradiance[ri * nl + li];
+            let v = shadows.irradiance[ri as usize * nl + li];
             for (ec, lc) in e.iter_mut().zip(l.color) {
                 *ec += lc * v;
             }
         }
-        let amb = scene.render.ambient;
-        radiance[si as usize] =
-            [0, 1, 2].map(|c| s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c] as f64));
-    }
-    let bg = scene.render.background.map(|c| c as f64);
-    let pixels = radiance
-        .chunks(spp)
-        .zip(g.samples.chunks(spp))
-        .map(|(rad, hit)| {
+        [0, 1, 2].map(|c| s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c]))
+    };
+    let pixels = (0..g.samples.len() / spp.max(1))
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|px| {
             let mut sum = [0f64; 3];
-            for (r, h) in rad.iter().zip(hit) {
-                let v = if h.is_some() { *r } else { bg };
-                for (sc, vc) in sum.iter_mut().zip(v) {
+            for si in px * spp..(px + 1) * spp {
+                for (sc, vc) in sum.iter_mut().zip(radiance(si)) {
                     *sc += vc;
                 }
             }

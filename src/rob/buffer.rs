@@ -198,22 +198,36 @@ impl Rob {
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
         let (tris, _src, culled) = occ.in_frame(&frame, light, cull.as_deref());
 
-        // The cells some receiver reads, and the sectors that hold one.
-        let needed: Option<Vec<bool>> = receivers.map(|rs| {
-            let mut need = vec![false; cells];
-            for &x in rs {
-                let c = Cyl::of(frame.to_frame(x));
-                if c.r > 0.0 {
-                    need[(sector_of(c.theta, n) * m + band_of(c.phi, m)) as usize] = true;
-                }
+        // Per cell, the largest r of the receivers that read it (0: none reads it), and the
+        // sectors that hold a receiver. A query walks only entries with r_min < r_P, so an
+        // entry with r_min >= that largest r is never read by any of these receivers and is
+        // not stored. The r here is computed exactly as the query computes it (same frame,
+        // same hypot), so the comparison is exact, not a tolerance.
+        let r_max: Option<Vec<f64>> = receivers.map(|rs| {
+            // The coordinates in parallel (three atan2 a receiver), the maxima in one pass.
+            let cell_r: Vec<(u32, f64)> = rs
+                .par_iter()
+                .with_min_len(4096)
+                .map(|&x| {
+                    let c = Cyl::of(frame.to_frame(x));
+                    (sector_of(c.theta, n) * m + band_of(c.phi, m), c.r)
+                })
+                .collect();
+            let mut r_max = vec![0.0f64; cells];
+            for (cell, r) in cell_r {
+                let rm = &mut r_max[cell as usize];
+                *rm = rm.max(r);
             }
-            need
+            r_max
         });
-        let sector_needed: Option<Vec<bool>> = needed.as_ref().map(|need| {
-            need.chunks(m as usize)
-                .map(|c| c.iter().any(|&b| b))
+        let sector_needed: Option<Vec<bool>> = r_max.as_ref().map(|rm| {
+            rm.chunks(m as usize)
+                .map(|c| c.iter().any(|&r| r > 0.0))
                 .collect()
         });
+        // Whether an entry with this r_min in this cell can be read by some receiver.
+        let wanted =
+            |cell: usize, r_min: f32| r_max.as_ref().is_none_or(|rm| (r_min as f64) < rm[cell]);
 
         // Cylindrical scan-conversion, in parallel over fixed chunks of triangles so that
         // piece numbering (and so the output) does not depend on the thread count.
@@ -257,11 +271,16 @@ impl Rob {
                         let phi_up = f32_up(phi_max);
                         let psi_up = f32_up(psi_max);
                         let (b0, b1) = bands_of_span(phi_up as f64, psi_up as f64, m);
+                        let r_min = f32_down(r_min).max(0.0);
+                        let base = (i * m) as usize;
+                        if !(b0..=b1).any(|j| wanted(base + j as usize, r_min)) {
+                            continue;
+                        }
                         part.spans.push(Span {
                             sector: i,
                             bands: [b0, b1],
                             entry: Entry {
-                                r_min: f32_down(r_min).max(0.0),
+                                r_min,
                                 th_min: f32_down(lo),
                                 th_max: f32_up(hi),
                                 phi_max: phi_up,
@@ -307,7 +326,6 @@ impl Rob {
             by_sector.push(&rest[..k]);
             rest = &rest[k..];
         }
-        let wanted = |cell: usize| needed.as_ref().is_none_or(|need| need[cell]);
 
         // Count per cell, sector by sector in parallel (a sector owns m consecutive cells).
         let mut counts = vec![0u32; cells];
@@ -318,7 +336,7 @@ impl Rob {
             .for_each(|(i, (cnt, ss))| {
                 for s in ss.iter() {
                     for j in s.bands[0]..=s.bands[1] {
-                        if wanted(i * m as usize + j as usize) {
+                        if wanted(i * m as usize + j as usize, s.entry.r_min) {
                             cnt[j as usize] += 1;
                         }
                     }
@@ -387,7 +405,7 @@ impl Rob {
                     .collect();
                 for s in ss.iter() {
                     for j in s.bands[0]..=s.bands[1] {
-                        if wanted(i * m as usize + j as usize) {
+                        if wanted(i * m as usize + j as usize, s.entry.r_min) {
                             let at = &mut fill[j as usize];
                             if *at < r.len() {
                                 let e = &s.entry;
@@ -516,10 +534,10 @@ impl Rob {
     /// which equals `QueryCounters::passed` of a `visible` call that never ends early.
     pub fn select_only(&self, x: DVec3) -> usize {
         let p = self.frame.to_frame(x);
-        if LightPlane::of(p).is_none() {
+        let Some(lp) = LightPlane::of(p) else {
             return self.axis_hits.len();
-        }
-        let cyl = Cyl::of(p);
+        };
+        let cyl = Cyl::with_r(p, lp.r_p);
         let mut passed = 0;
         self.for_each_candidate(&cyl, &mut 0, |_| {
             passed += 1;
@@ -569,7 +587,7 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
     };
     out.clear();
     out.push([-1.0, 1.0]);
-    let cyl = Cyl::of(p);
+    let cyl = Cyl::with_r(p, lp.r_p);
     let mut tested = 0u64;
     rob.for_each_candidate(&cyl, &mut tested, |piece| {
         c.passed += 1;

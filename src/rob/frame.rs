@@ -9,11 +9,16 @@
 //! - `psi = atan2(r, -1 - z)` in [0, pi]: the angle at (0,0,-1) between -z and the ray to P;
 //! - `phi + psi >= pi`, with equality on the light itself.
 //!
+//! The buffer never needs the angles themselves, only their order: it works with the band
+//! coordinates `u = (1 - cos phi) / 2` and `v = (1 - cos psi) / 2` in [0, 1], increasing in
+//! the angles, computed with a square root and a division instead of an atan2 (see
+//! `band_coord`). Since `u(pi - psi) = 1 - v(psi)`, `phi + psi >= pi` reads `u + v >= 1`.
+//!
 //! All of it in f64: the frame is centred on the light, so a scene far from the world
 //! origin keeps its digits.
 
 use glam::DVec3;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 use crate::light::LinearLight;
 
@@ -98,7 +103,41 @@ pub fn psi_of(r: f64, z: f64) -> f64 {
     r.atan2(-1.0 - z)
 }
 
-/// Cylindrical coordinates and band angles of a frame point.
+/// The band coordinate `(1 - cos alpha) / 2 = sin^2(alpha / 2)` in [0, 1] of the angle alpha
+/// between an axis direction and the vector (r, dz) (r >= 0 its distance from the axis, with
+/// `r2` = r^2, and dz its component along that direction): increasing in alpha, so it orders
+/// points as the angle does. With `len = |(r, dz)|`, `cos alpha = dz / len`; for dz > 0 it is
+/// written `r^2 / (2 len (len + dz))`, otherwise `(len - dz) / (2 len)`: both free of
+/// cancellation, so the result has a few ulps of relative error even for alpha near 0,
+/// where `1 - cos alpha` would lose every digit. 0 when len = 0.
+#[inline]
+pub fn band_coord(r2: f64, dz: f64) -> f64 {
+    let len = (r2 + dz * dz).sqrt();
+    if !(len > 0.0) {
+        return 0.0;
+    }
+    if dz > 0.0 {
+        r2 / (2.0 * len * (len + dz))
+    } else {
+        (len - dz) / (2.0 * len)
+    }
+}
+
+/// Band coordinate of phi (angle at the upper end, (0,0,+1)) of a point with squared axis
+/// distance r2 and height z.
+#[inline]
+pub fn phi_coord(r2: f64, z: f64) -> f64 {
+    band_coord(r2, z - 1.0)
+}
+
+/// Band coordinate of psi (angle at the lower end, (0,0,-1), from -z) of a point with
+/// squared axis distance r2 and height z.
+#[inline]
+pub fn psi_coord(r2: f64, z: f64) -> f64 {
+    band_coord(r2, -1.0 - z)
+}
+
+/// Cylindrical coordinates and band coordinates of a frame point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cyl {
     /// Distance from the axis.
@@ -107,9 +146,9 @@ pub struct Cyl {
     pub theta: f64,
     /// Height along the axis.
     pub z: f64,
-    /// Angle at the upper end, [0, pi].
+    /// Band coordinate of the angle at the upper end, `(1 - cos phi) / 2` in [0, 1].
     pub phi: f64,
-    /// Angle at the lower end, [0, pi].
+    /// Band coordinate of the angle at the lower end, `(1 - cos psi) / 2` in [0, 1].
     pub psi: f64,
 }
 
@@ -117,13 +156,20 @@ impl Cyl {
     /// The coordinates of frame point `p`.
     #[inline]
     pub fn of(p: DVec3) -> Cyl {
-        let r = p.x.hypot(p.y);
+        Self::with_r(p, p.x.hypot(p.y))
+    }
+
+    /// The coordinates of frame point `p` whose distance from the axis, `p.x.hypot(p.y)`,
+    /// is already known as `r` (the light plane computes it too).
+    #[inline]
+    pub fn with_r(p: DVec3, r: f64) -> Cyl {
+        let r2 = r * r;
         Cyl {
             r,
             theta: theta_of(p.x, p.y),
             z: p.z,
-            phi: phi_of(r, p.z),
-            psi: psi_of(r, p.z),
+            phi: phi_coord(r2, p.z),
+            psi: psi_coord(r2, p.z),
         }
     }
 }
@@ -134,23 +180,24 @@ pub fn sector_of(theta: f64, n: u32) -> u32 {
     ((theta * (n as f64 / TAU)) as u32).min(n - 1)
 }
 
-/// The band a query point reads: `min(m, floor(m phi / pi) + 1)` in the seed's 1-based
-/// numbering, returned 0-based. Its band region holds the point's whole light triangle.
+/// The band a query point reads, from its phi band coordinate u: `min(m, floor(m u) + 1)`
+/// in the seed's 1-based numbering (with u in place of phi / pi), returned 0-based. Its band
+/// region holds the point's whole light triangle.
 #[inline]
-pub fn band_of(phi: f64, m: u32) -> u32 {
-    ((phi * (m as f64 / PI)) as u32).min(m - 1)
+pub fn band_of(u: f64, m: u32) -> u32 {
+    ((u * m as f64) as u32).min(m - 1)
 }
 
-/// The 0-based bands that must store a span with maxima phi_max, psi_max:
-/// `m - m psi_max / pi <= j <= 1 + m phi_max / pi` (1-based, clamped). A query point P
-/// reading band j_P with phi_P <= phi_max and psi_P <= psi_max always falls in this range,
-/// because phi_P + psi_P >= pi. The range is widened by 1e-9 of a band on each side so that
-/// rounding in this product can never drop the query's band.
+/// The 0-based bands that must store a span whose band coordinates reach at most u_max (phi)
+/// and v_max (psi): `m - m v_max <= j <= 1 + m u_max` (1-based, clamped). A query point P
+/// reading band j_P with u_P <= u_max and v_P <= v_max always falls in this range, because
+/// u_P + v_P >= 1 (phi_P + psi_P >= pi). The range is widened by 1e-9 of a band on each side
+/// so that rounding in this product can never drop the query's band.
 #[inline]
-pub fn bands_of_span(phi_max: f64, psi_max: f64, m: u32) -> (u32, u32) {
+pub fn bands_of_span(u_max: f64, v_max: f64, m: u32) -> (u32, u32) {
     let mf = m as f64;
-    let lo = (mf - mf * psi_max / PI - 1e-9).ceil() - 1.0;
-    let hi = (mf * phi_max / PI + 1e-9).floor();
+    let lo = (mf - mf * v_max - 1e-9).ceil() - 1.0;
+    let hi = (mf * u_max + 1e-9).floor();
     let lo = lo.max(0.0).min(mf - 1.0) as u32;
     let hi = hi.max(0.0).min(mf - 1.0) as u32;
     (lo, hi)
@@ -185,13 +232,13 @@ mod tests {
     #[test]
     fn query_band_always_stores_its_light_triangle() {
         // Inclusion property: every point X of P's light triangle has phi_X >= phi_P and
-        // psi_X >= psi_P, so a span containing X is stored in P's band.
+        // psi_X >= psi_P (so the same of their band coordinates), so a span containing X is
+        // stored in P's band.
         let mut rng = Rng::new(3);
         for m in [1, 2, 7, 50, 1024] {
             for _ in 0..2000 {
                 let (r, z) = (rng.range(0.0, 3.0), rng.range(-4.0, 4.0));
-                let phi = phi_of(r, z);
-                let jp = band_of(phi, m);
+                let jp = band_of(phi_coord(r * r, z), m);
                 // A random point of the light triangle.
                 let (u, v) = (rng.next_f64(), rng.next_f64());
                 let (u, v) = if u + v > 1.0 {
@@ -201,11 +248,60 @@ mod tests {
                 };
                 let zx = z + u * (-1.0 - z) + v * (1.0 - z);
                 let rx = r * (1.0 - u - v);
-                let (lo, hi) = bands_of_span(phi_of(rx, zx), psi_of(rx, zx), m);
+                let (lo, hi) = bands_of_span(phi_coord(rx * rx, zx), psi_coord(rx * rx, zx), m);
                 assert!(
                     lo <= jp && jp <= hi,
                     "m={m} r={r} z={z} jp={jp} lo={lo} hi={hi}"
                 );
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod band_coord_tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn band_coord_is_one_minus_cos_over_two_and_keeps_digits_near_the_axis() {
+        let mut rng = Rng::new(5);
+        for _ in 0..10_000 {
+            let (r, z) = (rng.range(0.0, 4.0), rng.range(-5.0, 5.0));
+            let (u, v) = (phi_coord(r * r, z), psi_coord(r * r, z));
+            // Against the angles: sin^2(alpha / 2) of atan2's angle, to a few ulps of 1
+            // (atan2 and sin each err by an ulp; 1e-15 is ~5 ulps of the range [0, 1]).
+            let s2 = |a: f64| (0.5 * a).sin().powi(2);
+            assert!((u - s2(phi_of(r, z))).abs() < 1e-15, "r={r} z={z}");
+            assert!((v - s2(psi_of(r, z))).abs() < 1e-15, "r={r} z={z}");
+            // phi + psi >= pi reads u + v >= 1, up to rounding.
+            assert!(u + v >= 1.0 - 1e-15, "r={r} z={z}: {u} + {v}");
+        }
+        // Near the axis beyond an end: u ~ (r / (2 dz))^2 with full relative precision,
+        // where 1 - cos would give 0, as long as r^2 is a normal number (r > 1.5e-154;
+        // below, u is subnormal, and in any case far below f32's range: it is stored as 0).
+        for k in 1..150 {
+            let r = 10f64.powi(-k);
+            let u = phi_coord(r * r, 2.0);
+            let want = (0.5 * phi_of(r, 2.0)).sin().powi(2);
+            assert!(((u - want) / want).abs() < 1e-14, "r={r}: {u} vs {want}");
+        }
+    }
+
+    #[test]
+    fn band_coord_orders_points_as_the_angle_does() {
+        let mut rng = Rng::new(6);
+        for _ in 0..10_000 {
+            let (r1, z1, r2, z2) = (
+                rng.range(0.0, 3.0),
+                rng.range(-4.0, 4.0),
+                rng.range(0.0, 3.0),
+                rng.range(-4.0, 4.0),
+            );
+            let (a1, a2) = (phi_of(r1, z1), phi_of(r2, z2));
+            // Angles further apart than their rounding must order their coordinates alike.
+            if a1 < a2 - 1e-12 {
+                assert!(phi_coord(r1 * r1, z1) < phi_coord(r2 * r2, z2));
             }
         }
     }

@@ -235,8 +235,8 @@ pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact 
     contact
 }
 
-/// Bounds of a piece restricted to theta in [t0, t1]: (r_min, phi_max, psi_max), exact up
-/// to rounding (the caller rounds them outward).
+/// Bounds of a piece restricted to theta in [t0, t1]: r_min and the band coordinates (see
+/// frame.rs) of phi_max and psi_max, exact up to rounding (the caller rounds them outward).
 ///
 /// The restricted region is the convex quadrilateral between the two edges and the two
 /// half-planes; it holds no axis point in its interior, so each extremum lies on its
@@ -266,7 +266,7 @@ pub fn span_bounds(p: &Piece, t0: f64, t1: f64) -> (f64, f64, f64) {
         phi.segment(a, b);
         psi.segment(mirror(a), mirror(b));
     }
-    (r_min, phi.angle(), psi.angle())
+    (r_min, phi.coord(), psi.coord())
 }
 
 /// The point of largest phi seen so far, compared through cos phi = (z - 1) / |X - T|
@@ -318,9 +318,19 @@ impl PhiArgMax {
     }
 
     /// phi of the best point, [0, pi]; 0 when no point was offered.
-    #[inline]
+    #[cfg(test)]
     fn angle(&self) -> f64 {
         self.r2.sqrt().atan2(self.dz)
+    }
+
+    /// The band coordinate `(1 - cos phi) / 2` of the best point; 0 when no point was
+    /// offered.
+    #[inline]
+    fn coord(&self) -> f64 {
+        if self.cos == f64::INFINITY {
+            return 0.0;
+        }
+        super::frame::band_coord(self.r2, self.dz)
     }
 }
 
