@@ -15,9 +15,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::clip::{subtract, subtract_within, LightPlane};
-use super::frame::{band_of, bands_of_span, sector_of, Cyl, LightFrame};
+use super::frame::{band_of, bands_of_span, phi_coord, sector_of, theta_of, Cyl, LightFrame};
 use super::occluders::Occluders;
-use super::pieces::{decompose, span_bounds, AxisContact, Piece};
+use super::pieces::{decompose, span_bounds_dir, AxisContact, Piece};
 use crate::light::LinearLight;
 
 /// Buffer resolution and options.
@@ -204,17 +204,28 @@ impl Rob {
         // not stored. The r here is computed exactly as the query computes it (same frame,
         // same hypot), so the comparison is exact, not a tolerance.
         let r_max: Option<Vec<f64>> = receivers.map(|rs| {
-            // The coordinates in parallel (three atan2 a receiver), the maxima in one pass.
-            let cell_r: Vec<(u32, f64)> = rs
-                .par_iter()
-                .with_min_len(4096)
-                .map(|&x| {
-                    let c = Cyl::of(frame.to_frame(x));
-                    (sector_of(c.theta, n) * m + band_of(c.phi, m), c.r)
+            // In parallel over fixed chunks: each chunk's (cell, r) pairs, a run of
+            // consecutive receivers in one cell (neighbouring pixels, mostly) kept as one
+            // pair with the run's largest r; then the maxima in one pass.
+            let runs: Vec<Vec<(u32, f64)>> = rs
+                .par_chunks(4096)
+                .map(|ch| {
+                    let mut out: Vec<(u32, f64)> = Vec::new();
+                    for &x in ch {
+                        let p = frame.to_frame(x);
+                        let r = p.x.hypot(p.y);
+                        let cell = sector_of(theta_of(p.x, p.y), n) * m
+                            + band_of(phi_coord(r * r, p.z), m);
+                        match out.last_mut() {
+                            Some((c, rm)) if *c == cell => *rm = rm.max(r),
+                            _ => out.push((cell, r)),
+                        }
+                    }
+                    out
                 })
                 .collect();
             let mut r_max = vec![0.0f64; cells];
-            for (cell, r) in cell_r {
+            for (cell, r) in runs.into_iter().flatten() {
                 let rm = &mut r_max[cell as usize];
                 *rm = rm.max(r);
             }
@@ -228,6 +239,15 @@ impl Rob {
         // Whether an entry with this r_min in this cell can be read by some receiver.
         let wanted =
             |cell: usize, r_min: f32| r_max.as_ref().is_none_or(|rm| (r_min as f64) < rm[cell]);
+
+        // Each sector's theta range, widened by SECTOR_PAD, with the directions of its ends.
+        let sector_limits: Vec<[(f64, [f64; 2]); 2]> = (0..n)
+            .map(|i| {
+                let lo = TAU * i as f64 / n as f64 - SECTOR_PAD;
+                let hi = TAU * (i + 1) as f64 / n as f64 + SECTOR_PAD;
+                [(lo, [lo.cos(), lo.sin()]), (hi, [hi.cos(), hi.sin()])]
+            })
+            .collect();
 
         // Cylindrical scan-conversion, in parallel over fixed chunks of triangles so that
         // piece numbering (and so the output) does not depend on the thread count.
@@ -258,16 +278,20 @@ impl Rob {
                 for (pi, p) in part.pieces.iter().enumerate() {
                     let [a, b] = p.theta;
                     let (i0, i1) = (sector_of(a, n), sector_of(b, n));
+                    let dir = |t: f64| [t.cos(), t.sin()];
+                    let (da, db) = (dir(a), dir(b));
                     for i in i0..=i1 {
                         if sector_needed.as_ref().is_some_and(|s| !s[i as usize]) {
                             continue;
                         }
-                        let lo = (TAU * i as f64 / n as f64 - SECTOR_PAD).max(a);
-                        let hi = (TAU * (i + 1) as f64 / n as f64 + SECTOR_PAD).min(b);
+                        let [(lo_s, dlo_s), (hi_s, dhi_s)] = sector_limits[i as usize];
+                        // max(lo_s, a) and min(hi_s, b), with their directions.
+                        let (lo, dlo) = if lo_s >= a { (lo_s, dlo_s) } else { (a, da) };
+                        let (hi, dhi) = if hi_s <= b { (hi_s, dhi_s) } else { (b, db) };
                         if hi < lo {
                             continue;
                         }
-                        let (r_min, phi_max, psi_max) = span_bounds(p, lo, hi);
+                        let (r_min, phi_max, psi_max) = span_bounds_dir(p, dlo, dhi);
                         let phi_up = f32_up(phi_max);
                         let psi_up = f32_up(psi_max);
                         let (b0, b1) = bands_of_span(phi_up as f64, psi_up as f64, m);
@@ -493,34 +517,78 @@ impl Rob {
             self.cell_start[cell + 1] as usize,
         );
         let c = &self.cells;
-        // Formula (1): the entries with r_min < r_P are a prefix of the sorted cell.
-        let k = s + c.r_min[s..e].partition_point(|&r| (r as f64) < cyl.r);
         // Formulas (2)-(5) in f32: rounding to the nearest f32 is monotone, so for a bound b
         // exactly representable in f32, x <= b in f64 implies x rounded to f32 <= b: no
         // candidate the f64 test accepts is lost; a few within half an f32 ulp of a bound
         // are admitted in addition, like those the outward rounding admits, and the exact
         // test (the edge-pair crossing of clip_piece) discards them.
         let (theta, phi, psi) = (cyl.theta as f32, cyl.phi as f32, cyl.psi as f32);
-        // Sixteen entries at a time, branch-free, into a bit mask (vectorised by the
-        // compiler); then the survivors in order.
-        const LANES: usize = 16;
-        let mut i = s;
-        while i < k {
-            let n = (k - i).min(LANES);
-            let (t0, t1) = (&c.th_min[i..i + n], &c.th_max[i..i + n]);
-            let (p1, s1) = (&c.phi_max[i..i + n], &c.psi_max[i..i + n]);
-            let mut mask = 0u32;
-            for j in 0..n {
-                let ok = (t0[j] <= theta) & (theta <= t1[j]) & (phi <= p1[j]) & (psi <= s1[j]);
-                mask |= (ok as u32) << j;
+        // Formula (1), r_min < r_P, in f32 without loss: with r_up the smallest f32 >= r_P,
+        // an f32 r_min is < r_P exactly when it is < r_up (the f32 below r_up is < r_P).
+        let r_up = {
+            let f = cyl.r as f32;
+            if (f as f64) < cyl.r {
+                f.next_up()
+            } else {
+                f
             }
-            *tested += n as u64;
+        };
+        // Sixteen entries at a time, branch-free, into bit masks (a fixed-length loop the
+        // compiler unrolls and vectorises); then the survivors in order. Formula (1) is
+        // part of the mask, and since the cell is sorted by r_min the walk ends after the
+        // first block whose last entry fails it: a linear walk of the prefix, which for the
+        // few dozen entries a query reads costs less than a binary search's dependent
+        // cache misses.
+        const LANES: usize = 16;
+        let block = |i: usize, n: usize| -> (u32, u32) {
+            let mut inside = 0u32;
+            let mut mask = 0u32;
+            if n == LANES {
+                let lane = |v: &[f32]| -> [f32; LANES] {
+                    v[i..i + LANES].try_into().unwrap_or([0.0; LANES])
+                };
+                let (r0, t0, t1, p1, s1) = (
+                    lane(&c.r_min),
+                    lane(&c.th_min),
+                    lane(&c.th_max),
+                    lane(&c.phi_max),
+                    lane(&c.psi_max),
+                );
+                for j in 0..LANES {
+                    let ins = r0[j] < r_up;
+                    let ok = (t0[j] <= theta) & (theta <= t1[j]) & (phi <= p1[j]) & (psi <= s1[j]);
+                    inside |= (ins as u32) << j;
+                    mask |= ((ins & ok) as u32) << j;
+                }
+            } else {
+                for j in 0..n {
+                    let k = i + j;
+                    let ins = c.r_min[k] < r_up;
+                    let ok = (c.th_min[k] <= theta)
+                        & (theta <= c.th_max[k])
+                        & (phi <= c.phi_max[k])
+                        & (psi <= c.psi_max[k]);
+                    inside |= (ins as u32) << j;
+                    mask |= ((ins & ok) as u32) << j;
+                }
+            }
+            (inside, mask)
+        };
+        let mut i = s;
+        while i < e {
+            let n = (e - i).min(LANES);
+            let (inside, mut mask) = block(i, n);
+            let near = inside.count_ones();
+            *tested += near as u64;
             while mask != 0 {
                 let j = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if !f(c.piece[i + j]) {
                     return;
                 }
+            }
+            if (near as usize) < n {
+                return;
             }
             i += n;
         }

@@ -243,30 +243,42 @@ pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact 
 /// boundary (for phi: the level sets of phi are cones with apex at (0,0,1), and a plane
 /// tangent to such a cone touches it along a whole ray, which reaches the boundary).
 pub fn span_bounds(p: &Piece, t0: f64, t1: f64) -> (f64, f64, f64) {
-    let plane = |t: f64| LightPlane {
+    span_bounds_dir(p, [t0.cos(), t0.sin()], [t1.cos(), t1.sin()])
+}
+
+/// `span_bounds` with the directions `[cos t, sin t]` of the two theta limits given (the
+/// buffer build tabulates those of the sector boundaries and computes a piece's own once).
+pub fn span_bounds_dir(p: &Piece, d0: [f64; 2], d1: [f64; 2]) -> (f64, f64, f64) {
+    let plane = |d: [f64; 2]| LightPlane {
         d2_p: 1.0,
-        ex: t.cos(),
-        ey: t.sin(),
+        ex: d[0],
+        ey: d[1],
         r_p: 1.0,
         z_p: 0.0,
     };
-    let (l0, l1) = (plane(t0), plane(t1));
+    let (l0, l1) = (plane(d0), plane(d1));
     let c = [
         l0.edge_point(p.e1[0], p.e1[1]),
         l0.edge_point(p.e2[0], p.e2[1]),
         l1.edge_point(p.e2[0], p.e2[1]),
         l1.edge_point(p.e1[0], p.e1[1]),
     ];
-    let mut r_min = f64::INFINITY;
+    let mut r2_min = f64::INFINITY;
     let mut phi = PhiArgMax::default();
     let mut psi = PhiArgMax::default();
+    // Each corner once, then each side's interior critical point.
+    for &x in &c {
+        phi.point(x);
+        psi.point(mirror(x));
+    }
     for k in 0..4 {
         let (a, b) = (c[k], c[(k + 1) % 4]);
-        r_min = r_min.min(seg_r_min(a, b));
-        phi.segment(a, b);
-        psi.segment(mirror(a), mirror(b));
+        r2_min = r2_min.min(seg_r2_min(a, b));
+        phi.critical(a, b);
+        psi.critical(mirror(a), mirror(b));
     }
-    (r_min, phi.coord(), psi.coord())
+    // sqrt is correctly rounded and monotone: the root of the least square is the least root.
+    (r2_min.sqrt(), phi.coord(), psi.coord())
 }
 
 /// The point of largest phi seen so far, compared through cos phi = (z - 1) / |X - T|
@@ -308,10 +320,16 @@ impl PhiArgMax {
     }
 
     /// Offers the segment a-b: its ends and its one interior critical point (seg_phi_max).
-    #[inline]
+    #[cfg(test)]
     fn segment(&mut self, a: DVec3, b: DVec3) {
         self.point(a);
         self.point(b);
+        self.critical(a, b);
+    }
+
+    /// Offers the interior critical point of segment a-b, if it has one.
+    #[inline]
+    fn critical(&mut self, a: DVec3, b: DVec3) {
         if let Some(t) = phi_critical(a, b) {
             self.point(a + t * (b - a));
         }
@@ -361,6 +379,12 @@ fn mirror(p: DVec3) -> DVec3 {
 
 /// Distance from the axis of the closest point of segment a-b.
 pub fn seg_r_min(a: DVec3, b: DVec3) -> f64 {
+    seg_r2_min(a, b).sqrt()
+}
+
+/// Squared distance from the axis of the closest point of segment a-b.
+#[inline]
+pub fn seg_r2_min(a: DVec3, b: DVec3) -> f64 {
     let (dx, dy) = (b.x - a.x, b.y - a.y);
     let dd = dx * dx + dy * dy;
     let t = if dd > 0.0 {
@@ -369,7 +393,7 @@ pub fn seg_r_min(a: DVec3, b: DVec3) -> f64 {
         0.0
     };
     let (x, y) = (a.x + t * dx, a.y + t * dy);
-    (x * x + y * y).sqrt()
+    x * x + y * y
 }
 
 /// Largest phi on segment a-b: at an end, or where d(cos phi)/dt = 0. With v(t) = a - T +
