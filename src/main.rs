@@ -58,10 +58,10 @@ struct ScalingArgs {
     #[arg(long, default_value_t = 480)]
     height: u32,
     /// Buffer sectors.
-    #[arg(long, default_value_t = 720)]
+    #[arg(long, default_value_t = 360)]
     sectors: u32,
     /// Buffer bands.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 25)]
     bands: u32,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -187,10 +187,10 @@ struct ShadowArgs {
     /// Voxels per axis of the 3D grid (methods grid and combined), 1 to 512.
     #[arg(long, default_value_t = 50)]
     grid: u32,
-    /// Buffer sectors (theta resolution). Default: the scene's (720).
+    /// Buffer sectors (theta resolution). Default: the scene's (360 unless the scene says).
     #[arg(long)]
     sectors: Option<u32>,
-    /// Buffer bands (phi/psi resolution). Default: the scene's (50).
+    /// Buffer bands (phi/psi resolution). Default: the scene's (25 unless the scene says).
     #[arg(long)]
     bands: Option<u32>,
 }

@@ -54,7 +54,7 @@ fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32
     let xs: Vec<DVec3> = (0..receivers).map(|_| rand_point(&mut rng, 3.0)).collect();
     // A buffer that fills only the cells these receivers read answers the same there.
     let (s0, b0) = res[res.len() - 1];
-    let lazy = Rob::build_for(
+    let lazy = Rob::build_filtered(
         &light,
         &occ,
         &RobOptions {
@@ -62,7 +62,7 @@ fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32
             bands: b0,
             ..Default::default()
         },
-        Some(&xs),
+        &xs,
     );
     let (mut vb, mut vr) = (Vec::new(), Vec::new());
     let mut c = QueryCounters::default();

@@ -35,8 +35,8 @@ impl Default for ScalingOptions {
             triangles: vec![10_000, 100_000, 1_000_000],
             width: 640,
             height: 480,
-            sectors: 720,
-            bands: 50,
+            sectors: 360,
+            bands: 25,
         }
     }
 }

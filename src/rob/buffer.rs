@@ -172,6 +172,10 @@ struct Span {
     entry: Entry,
 }
 
+/// `Rob::build_for` filters the buffer to its receivers only when there are at most this
+/// many receivers per occluding triangle (see the measurements there).
+pub const FILTER_RECEIVERS_PER_TRIANGLE: usize = 4;
+
 /// Angular widening of a sector's theta range when a span is clipped to it, so that a
 /// query whose theta rounds across the sector boundary still finds its spans valid.
 const SECTOR_PAD: f64 = 1e-12;
@@ -179,17 +183,47 @@ const SECTOR_PAD: f64 = 1e-12;
 impl Rob {
     /// Builds the buffer of `light` over `occ`, every cell.
     pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> Rob {
-        Self::build_for(light, occ, opts, None)
+        Self::build_inner(light, occ, opts, None)
     }
 
-    /// Builds the buffer of `light` over `occ`; with `receivers`, only the cells that one of
-    /// those world points reads are filled (a query elsewhere would see an empty cell, so
-    /// such a buffer must only be queried at those points).
+    /// Builds the buffer of `light` over `occ` for queries at the world points `receivers`
+    /// only (or anywhere, with None): with the receivers, the buffer is filtered to them
+    /// (`build_filtered`) when the occluders are many next to the receivers, where the
+    /// filter pays for itself (`FILTER_RECEIVERS_PER_TRIANGLE`), and built whole otherwise.
     pub fn build_for(
         light: &LinearLight,
         occ: &Occluders,
         opts: &RobOptions,
         receivers: Option<&[DVec3]>,
+    ) -> Rob {
+        // The filter costs a frame transform and an atan2 per receiver and saves the entries
+        // no receiver reads. Measured at 640x480 (`penumbra scaling` and the four shipped
+        // scenes, 2 threads): the whole build was as fast or faster up to ~15,000 triangles
+        // against ~200,000 receivers (teapot-grid 6.9 vs 10.3 ms, sample-b 0.9 vs 5.1 ms),
+        // equal at 10^5 triangles, and 2.5x slower at 10^6 (1.41 vs 0.57 s; 849 vs 279 MiB).
+        let filter = receivers
+            .filter(|rs| occ.len().saturating_mul(FILTER_RECEIVERS_PER_TRIANGLE) >= rs.len());
+        Self::build_inner(light, occ, opts, filter)
+    }
+
+    /// Builds the buffer of `light` over `occ` with only the cells that one of the world
+    /// points `receivers` reads filled, and with only the entries one of them can read (a
+    /// query elsewhere could miss occluders, so such a buffer must only be queried at
+    /// those points).
+    pub fn build_filtered(
+        light: &LinearLight,
+        occ: &Occluders,
+        opts: &RobOptions,
+        receivers: &[DVec3],
+    ) -> Rob {
+        Self::build_inner(light, occ, opts, Some(receivers))
+    }
+
+    fn build_inner(
+        light: &LinearLight,
+        occ: &Occluders,
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
     ) -> Rob {
         let start = Instant::now();
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
@@ -203,7 +237,7 @@ impl Rob {
         // entry with r_min >= that largest r is never read by any of these receivers and is
         // not stored. The r here is computed exactly as the query computes it (same frame,
         // same hypot), so the comparison is exact, not a tolerance.
-        let r_max: Option<Vec<f64>> = receivers.map(|rs| {
+        let r_max: Option<Vec<f64>> = filter.map(|rs| {
             // In parallel over fixed chunks: each chunk's (cell, r) pairs, a run of
             // consecutive receivers in one cell (neighbouring pixels, mostly) kept as one
             // pair with the run's largest r; then the maxima in one pass.
@@ -250,8 +284,9 @@ impl Rob {
             .collect();
 
         // Cylindrical scan-conversion, in parallel over fixed chunks of triangles so that
-        // piece numbering (and so the output) does not depend on the thread count.
-        const CHUNK: usize = 4096;
+        // piece numbering (and so the output) does not depend on the thread count. Small
+        // enough that a scene of a few thousand triangles still splits across the cores.
+        const CHUNK: usize = 512;
         struct Part {
             pieces: Vec<Piece>,
             spans: Vec<Span>,

@@ -162,8 +162,11 @@ impl Default for RenderSettings {
             shadows: ShadowMode::Sampled,
             samples: 16,
             sampling: Sampling::Stratified,
-            sectors: 720,
-            bands: 50,
+            // Measured on the four shipped scenes at 640x480 (`penumbra compare
+            // --sectors S --bands B`): 360 x 25 was as fast as or faster than 720 x 50 on
+            // each (a cheaper build, the same query time).
+            sectors: 360,
+            bands: 25,
             spp: 1,
             ambient: [0.0; 3],
             background: [0.0; 3],

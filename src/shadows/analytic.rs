@@ -40,38 +40,42 @@ impl<'a> AnalyticLights<'a> {
 
     fn build_with<'o>(
         lights: &'a [LinearLight],
-        occ_of: impl Fn(usize) -> &'o Occluders,
+        occ_of: impl Fn(usize) -> &'o Occluders + Sync,
         accel: Accel,
         opts: &AccelOptions,
         receivers: Option<&[Receiver]>,
     ) -> Result<Self, ResolutionError> {
         let t = Instant::now();
-        let points: Option<Vec<glam::DVec3>> = receivers.map(|rs| rs.iter().map(|r| r.x).collect());
-        let mut clippers: Vec<Option<Box<dyn VisibleSet + Send + 'a>>> =
-            Vec::with_capacity(lights.len());
-        for (li, l) in lights.iter().enumerate() {
-            let occ = occ_of(li);
-            if occ.is_empty() {
-                clippers.push(None);
-                continue;
-            }
-            let (n, g) = (opts.rob.sectors, opts.grid);
-            clippers.push(Some(match accel {
-                Accel::Rob => {
-                    let rob = Rob::build_for(l, occ, &opts.rob, points.as_deref());
-                    // Nothing can shadow the receivers: keep no buffer at all.
-                    if rob.is_empty() {
-                        clippers.push(None);
-                        continue;
-                    }
-                    Box::new(rob)
+        let points: Option<Vec<glam::DVec3>> =
+            receivers.map(|rs| rs.par_iter().map(|r| r.x).collect());
+        // The lights' clippers are independent: built in parallel (each build is parallel
+        // inside too), collected in light order.
+        type Clipper<'c> = Option<Box<dyn VisibleSet + Send + 'c>>;
+        let clippers: Vec<Clipper<'a>> = lights
+            .par_iter()
+            .enumerate()
+            .map(|(li, l)| -> Result<Clipper<'a>, ResolutionError> {
+                let occ = occ_of(li);
+                if occ.is_empty() {
+                    return Ok(None);
                 }
-                Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
-                Accel::Grid => Box::new(Grid::build(l, occ, g)?),
-                Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
-                Accel::Brute => Box::new(Brute::new(l, occ)),
-            }));
-        }
+                let (n, g) = (opts.rob.sectors, opts.grid);
+                Ok(Some(match accel {
+                    Accel::Rob => {
+                        let rob = Rob::build_for(l, occ, &opts.rob, points.as_deref());
+                        // Nothing can shadow the receivers: keep no buffer at all.
+                        if rob.is_empty() {
+                            return Ok(None);
+                        }
+                        Box::new(rob)
+                    }
+                    Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
+                    Accel::Grid => Box::new(Grid::build(l, occ, g)?),
+                    Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
+                    Accel::Brute => Box::new(Brute::new(l, occ)),
+                }))
+            })
+            .collect::<Result<_, _>>()?;
         Ok(AnalyticLights {
             lights,
             clippers,
