@@ -142,12 +142,43 @@ pub struct Kernel {
     emission: Emission,
 }
 
+/// What the kernel needs of a light, computed once per light rather than per receiver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightGeometry {
+    /// Unit axis u = (b - a) / L.
+    pub axis: DVec3,
+    /// Midpoint of the segment.
+    pub center: DVec3,
+    /// Length L.
+    pub len: f64,
+    /// Emission profile.
+    pub emission: Emission,
+}
+
+impl LightGeometry {
+    /// The geometry of `light`.
+    pub fn of(light: &LinearLight) -> Self {
+        LightGeometry {
+            axis: light.axis(),
+            center: light.center(),
+            len: light.length(),
+            emission: light.emission,
+        }
+    }
+}
+
 impl Kernel {
     /// The kernel of `light` at receiver `x` with unit normal `n`.
     pub fn new(light: &LinearLight, x: DVec3, n: DVec3) -> Kernel {
-        let u = light.axis();
+        Self::with_geometry(&LightGeometry::of(light), x, n)
+    }
+
+    /// `Kernel::new` with the light's geometry computed once (the same values).
+    #[inline]
+    pub fn with_geometry(light: &LightGeometry, x: DVec3, n: DVec3) -> Kernel {
+        let u = light.axis;
         // Relative to the centre, so that a scene far from the origin keeps its digits.
-        let xc = x - light.center();
+        let xc = x - light.center;
         let along = xc.dot(u);
         let w_perp = along * u - xc;
         // A distance below the smallest normal f64 counts as on the line: there the
@@ -160,7 +191,7 @@ impl Kernel {
             a_n: n.dot(w_perp),
             b_n: n.dot(u),
             sigma_c: -along,
-            len: light.length(),
+            len: light.len,
             emission: light.emission,
         }
     }

@@ -91,7 +91,7 @@ impl LightPlane {
     /// `z* = z_P + (z - z_P) r_P / (r_P - rho)`, monotone along a segment that does not
     /// pass through P. An end at P itself (r_P - rho <= 0) means the segment lies on a line
     /// through P, whose image is one point: nothing hidden.
-    #[inline]
+    #[inline(always)]
     pub fn hidden(&self, q0: [f64; 2], q1: [f64; 2]) -> Option<[f64; 2]> {
         let (r_p, z_p) = (self.r_p, self.z_p);
         // A segment on a line through P projects to one point: nothing hidden. When P lies
@@ -174,38 +174,47 @@ pub fn subtract(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64) -> f64 {
 /// `subtract` with the sliver threshold of the receiver (`LightPlane::sliver`).
 #[inline]
 pub fn subtract_within(visible: &mut Vec<[f64; 2]>, lo: f64, hi: f64, sliver: f64) -> f64 {
-    // Fast path: nothing overlaps.
-    let first = visible.partition_point(|iv| iv[1] <= lo);
-    if first == visible.len() || visible[first][0] >= hi {
+    // The first interval ending after lo: a linear scan, as the lists a query builds are
+    // short (a handful of intervals) and the scan's branches predict well.
+    let n = visible.len();
+    let mut first = 0;
+    while first < n && visible[first][1] <= lo {
+        first += 1;
+    }
+    if first == n || visible[first][0] >= hi {
         return 0.0;
     }
+    // The intervals first..last (exclusive) overlap [lo, hi]; they are replaced by what is
+    // left of the first one's left end and the last one's right end.
+    let mut last = first;
     let mut removed = 0.0;
-    let mut i = first;
-    while i < visible.len() && visible[i][0] < hi {
-        let [a, b] = visible[i];
+    while last < n && visible[last][0] < hi {
+        let [a, b] = visible[last];
         removed += b.min(hi) - a.max(lo);
-        let left = [a, lo];
-        let right = [hi, b];
-        let keep_left = left[1] - left[0] >= sliver;
-        let keep_right = right[1] - right[0] >= sliver;
-        match (keep_left, keep_right) {
-            (true, true) => {
-                visible[i] = left;
-                visible.insert(i + 1, right);
-                i += 2;
-            }
-            (true, false) => {
-                visible[i] = left;
-                i += 1;
-            }
-            (false, true) => {
-                visible[i] = right;
-                i += 1;
-            }
-            (false, false) => {
-                visible.remove(i);
-            }
+        last += 1;
+    }
+    let left = [visible[first][0], lo];
+    let right = [hi, visible[last - 1][1]];
+    let keep_left = left[1] - left[0] >= sliver;
+    let keep_right = right[1] - right[0] >= sliver;
+    let kept = keep_left as usize + keep_right as usize;
+    let mut at = first;
+    if keep_left {
+        visible[at] = left;
+        at += 1;
+    }
+    if keep_right {
+        if at < last {
+            visible[at] = right;
+        } else {
+            // One interval split in two: the only case that grows the list.
+            visible.insert(at, right);
+            return removed;
         }
+    }
+    let gone = (last - first) - kept;
+    if gone > 0 {
+        visible.drain(first + kept..last);
     }
     removed
 }
@@ -226,6 +235,46 @@ mod tests {
         assert_eq!(v, vec![[-0.75, -0.6], [0.9, 1.0]]);
         subtract(&mut v, -1.0, 1.0);
         assert!(v.is_empty());
+    }
+
+    /// The straightforward form: each overlapped interval split into its two outer parts,
+    /// each kept when at least `sliver` long.
+    fn subtract_reference(v: &mut Vec<[f64; 2]>, lo: f64, hi: f64, sliver: f64) -> f64 {
+        let mut out = Vec::new();
+        let mut removed = 0.0;
+        for &[a, b] in v.iter() {
+            if b <= lo || a >= hi {
+                out.push([a, b]);
+                continue;
+            }
+            removed += b.min(hi) - a.max(lo);
+            for piece in [[a, lo], [hi, b]] {
+                if piece[1] - piece[0] >= sliver {
+                    out.push(piece);
+                }
+            }
+        }
+        *v = out;
+        removed
+    }
+
+    #[test]
+    fn subtract_agrees_with_the_reference_form() {
+        let mut rng = crate::rng::Rng::new(21);
+        for _ in 0..20_000 {
+            let mut v = vec![[-1.0, 1.0]];
+            let mut w = v.clone();
+            for _ in 0..rng.below(12) {
+                // Endpoints on a coarse grid so that ties and shared ends occur often.
+                let a = (rng.range(-1.2, 1.2) * 16.0).round() / 16.0;
+                let b = a + (rng.range(0.0, 0.8) * 16.0).round() / 16.0;
+                let sliver = if rng.next_f64() < 0.5 { SLIVER } else { 0.07 };
+                let r1 = subtract_within(&mut v, a, b, sliver);
+                let r2 = subtract_reference(&mut w, a, b, sliver);
+                assert_eq!(v, w, "after removing [{a}, {b}]");
+                assert_eq!(r1, r2);
+            }
+        }
     }
 
     #[test]

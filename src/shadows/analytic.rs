@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use super::{Accel, AccelOptions, Receiver, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
-use crate::light::{Kernel, LinearLight};
+use crate::light::{Kernel, LightGeometry, LinearLight};
 use crate::rob::{Brute, Occluders, QueryCounters, Rob, VisibleSet};
 use crate::scene::{Mesh, Scene};
 use glam::DVec3;
@@ -124,6 +124,7 @@ impl<'a> AnalyticLights<'a> {
     pub fn shade(&self, receivers: &[Receiver], keep_intervals: bool) -> ShadowResult {
         let nl = self.lights.len();
         let t = Instant::now();
+        let geoms: Vec<LightGeometry> = self.lights.iter().map(LightGeometry::of).collect();
         let mut irradiance = vec![0.0; receivers.len() * nl];
         let mut fraction = vec![0.0; receivers.len() * nl];
         let mut intervals = keep_intervals.then(|| vec![Vec::new(); receivers.len() * nl]);
@@ -140,9 +141,9 @@ impl<'a> AnalyticLights<'a> {
                 .map_init(Vec::new, |scratch, (((rs, e), f), ivs)| {
                     let mut c = QueryCounters::default();
                     for (i, r) in rs.iter().enumerate() {
-                        for (li, light) in self.lights.iter().enumerate() {
+                        for (li, (light, geom)) in self.lights.iter().zip(&geoms).enumerate() {
                             self.visible(li, r.x, scratch, &mut c);
-                            let k = Kernel::new(light, r.x, r.n);
+                            let k = Kernel::with_geometry(geom, r.x, r.n);
                             e[i * nl + li] = light.intensity * k.integral_over(scratch);
                             f[i * nl + li] = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
                             if let Some(ivs) = ivs.as_deref_mut() {
