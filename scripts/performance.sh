@@ -25,8 +25,8 @@ for s in teapot-grid airplane-blocks sample-a sample-b; do
     first == "" && $col["penumbra_max_abs"] != "" && $col["penumbra_max_abs"] <= 1 / 255 {
       first = $col["samples"]; tf = $col["shadow_s"]; sp = $col["speedup"] }
     END {
-      if (first == "") { first = "> 1024"; tf = "-"; sp = "-" }
-      printf "| %s | %.3f | %.3f | %.2f | %s | %s | %s | %.0f%% |\n", scene, a, t16, a / t16, first, tf, sp, 100 * b / a
+      if (first == "") { printf "| %s | %.3f | %.3f | %.2f | > 1024 | - | - | %.0f%% |\n", scene, a, t16, a / t16, 100 * b / a; exit }
+      printf "| %s | %.3f | %.3f | %.2f | %s | %.3f | %.1f | %.0f%% |\n", scene, a, t16, a / t16, first, tf, sp, 100 * b / a
     }' "$out/$s/compare.csv"
 done
 "$bin" scaling

@@ -323,10 +323,20 @@ fn x_minus_atan_over_x3(x: f64) -> f64 {
         // sum_{k>=1} (-1)^(k+1) x^(2k-2) / (2k+1); terms fall by x^2 <= 1/4, so 26 terms
         // bring the remainder below 4^-26 ~ 2e-16 of the first.
         let y = x * x;
-        let coef = |k: i32| (if k % 2 == 1 { 1.0 } else { -1.0 }) / ((2 * k + 1) as f64);
-        let mut sum = coef(26);
-        for k in (1..26).rev() {
-            sum = coef(k) + y * sum;
+        // (-1)^(k+1) / (2k + 1) for k = 1..=26, formed at compile time.
+        const COEF: [f64; 26] = {
+            let mut c = [0.0; 26];
+            let mut k = 1;
+            while k <= 26 {
+                let sign = if k % 2 == 1 { 1.0 } else { -1.0 };
+                c[k - 1] = sign / (2 * k + 1) as f64;
+                k += 1;
+            }
+            c
+        };
+        let mut sum = COEF[25];
+        for &c in COEF[..25].iter().rev() {
+            sum = c + y * sum;
         }
         sum
     } else {
@@ -353,22 +363,28 @@ pub fn tube_half(h: f64, lo: f64, hi: f64, g_lo: f64, g_hi: f64) -> f64 {
     }
     let r2_lo = h * h + lo * lo;
     let r2_hi = h * h + hi * hi;
+    // Reciprocals are formed once and multiplied (an ulp more rounding than dividing each
+    // term, far inside the forms' accuracy): the kernel runs once per receiver and interval.
     let (k_lo, k_hi) = if lo > h {
         let c = h * h + lo * hi;
-        let x = h * span / c;
+        let inv_c = 1.0 / c;
+        let x = h * span * inv_c;
         let t = x_minus_atan_over_x3(x);
-        let c3 = c * c * c;
+        let tc3 = span * t * (inv_c * inv_c * inv_c);
         (
-            0.5 * span * (1.0 / (c * r2_lo) - hi * span * t / c3),
-            0.5 * span * (1.0 / (c * r2_hi) + lo * span * t / c3),
+            0.5 * span * (inv_c / r2_lo - hi * tc3),
+            0.5 * span * (inv_c / r2_hi + lo * tc3),
         )
     } else {
         // Integrals of 1/r^4 and s/r^4 over [lo, hi]; the atan difference of same-sign
         // limits is taken as one atan.
-        let datan = (h * span / (h * h + lo * hi)).atan();
-        let p = (datan + h * span * (h * h - lo * hi) / (r2_lo * r2_hi)) / (2.0 * h * h * h);
-        let q = span * (lo + hi) / (2.0 * r2_lo * r2_hi);
-        ((hi * p - q) / span, (q - lo * p) / span)
+        let h2 = h * h;
+        let inv_rr = 1.0 / (r2_lo * r2_hi);
+        let datan = (h * span / (h2 + lo * hi)).atan();
+        let p = (datan + h * span * (h2 - lo * hi) * inv_rr) / (2.0 * h2 * h);
+        let q = 0.5 * span * (lo + hi) * inv_rr;
+        let inv_span = 1.0 / span;
+        ((hi * p - q) * inv_span, (q - lo * p) * inv_span)
     };
     h * (g_lo * k_lo.max(0.0) + g_hi * k_hi.max(0.0))
 }
