@@ -92,19 +92,8 @@ struct CompareArgs {
     /// Output folder (created if missing).
     #[arg(long, default_value = "compare")]
     out: PathBuf,
-    /// Candidate selection of the analytic clipper: rob, lightbuffer, grid, combined or
-    /// brute (all give the same shadows; only the time differs).
-    #[arg(long, default_value = "rob")]
-    method: Accel,
-    /// Voxels per axis of the 3D grid (methods grid and combined), 1 to 512.
-    #[arg(long, default_value_t = 50)]
-    grid: u32,
-    /// Buffer sectors. Default: the scene's.
-    #[arg(long)]
-    sectors: Option<u32>,
-    /// Buffer bands. Default: the scene's.
-    #[arg(long)]
-    bands: Option<u32>,
+    #[command(flatten)]
+    clipper: ClipperArgs,
     /// Primary samples per pixel. Default: the scene's.
     #[arg(long)]
     spp: Option<u32>,
@@ -179,9 +168,17 @@ struct ShadowArgs {
     /// Sample placement for sampled shadows: stratified, regular or random.
     #[arg(long, value_parser = parse_sampling)]
     sampling: Option<Sampling>,
+    #[command(flatten)]
+    clipper: ClipperArgs,
+}
+
+/// The analytic clipper's flags, shared by render, probe and compare.
+#[derive(Args, Clone)]
+struct ClipperArgs {
     /// Candidate selection of the analytic clipper: rob (the ray-oriented buffer),
     /// lightbuffer (sectors only), grid (uniform 3D grid), combined (light buffer and grid)
-    /// or brute (every triangle; the reference). All give the same shadows.
+    /// or brute (every triangle; the reference). All give the same shadows; only the time
+    /// differs.
     #[arg(long, default_value = "rob")]
     method: Accel,
     /// Voxels per axis of the 3D grid (methods grid and combined), 1 to 512.
@@ -332,8 +329,8 @@ fn overrides(s: &ShadowArgs) -> Overrides {
         shadows: s.shadows,
         samples: s.samples,
         sampling: s.sampling,
-        sectors: s.sectors,
-        bands: s.bands,
+        sectors: s.clipper.sectors,
+        bands: s.clipper.bands,
         ..Default::default()
     }
 }
@@ -362,9 +359,9 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
             cull: !a.no_cull,
             outside: vec![sc.camera.eye],
         },
-        grid: a.shadow.grid,
+        grid: a.shadow.clipper.grid,
     };
-    let method = render::method_of(&sc.render, a.shadow.method, opts);
+    let method = render::method_of(&sc.render, a.shadow.clipper.method, opts);
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -405,7 +402,7 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
         shadows: a.shadow.shadows.unwrap_or(ShadowMode::Analytic),
         samples: sc.render.samples,
         sampling: sc.render.sampling,
-        accel: a.shadow.method,
+        accel: a.shadow.clipper.method,
         accel_opts: AccelOptions {
             rob: RobOptions {
                 sectors: sc.render.sectors,
@@ -413,7 +410,7 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
                 cull: a.cull,
                 outside: vec![],
             },
-            grid: a.shadow.grid,
+            grid: a.shadow.clipper.grid,
         },
         offset: a.offset,
     };
@@ -429,8 +426,8 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         spp: a.spp,
         width: a.width,
         height: a.height,
-        sectors: a.sectors,
-        bands: a.bands,
+        sectors: a.clipper.sectors,
+        bands: a.clipper.bands,
         ..Default::default()
     };
     o.apply(&mut sc)?;
@@ -447,9 +444,9 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         strategies: a.sampling,
         repeat: a.repeat,
         reference: a.reference,
-        accel: a.method,
+        accel: a.clipper.method,
         cull: !a.no_cull,
-        grid: a.grid,
+        grid: a.clipper.grid,
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     };
     // One bar per stage, replaced when the stage changes.
