@@ -17,7 +17,7 @@ echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //
 printf '| scene | analytic s | N=16 s | target 1 ratio | first N with max penumbra error <= 1/255 | its s | target 2 speedup | build share |\n'
 printf '|---|---|---|---|---|---|---|---|\n'
 for s in teapot-grid airplane-blocks sample-a sample-b; do
-  "$bin" compare "scenes/$s.toml" --sampling stratified --repeat 3 --out "$out/$s" -q > "$out/$s.log" 2>&1
+  "$bin" compare "scenes/$s.toml" --sampling stratified --repeat 5 --out "$out/$s" -q > "$out/$s.log" 2>&1
   awk -F, -v scene="$s" '
     NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
     $col["method"] == "analytic" { a = $col["shadow_s"]; b = $col["build_s"]; next }

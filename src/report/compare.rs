@@ -299,23 +299,61 @@ pub fn compare(
         grid: opts.grid,
     };
 
-    // Analytic.
-    let mut reps = Vec::new();
+    // The timed runs, in rounds: each round runs the analytic pass once and then every
+    // sampled configuration once, so that a change in the machine's load during the
+    // command hits all of them alike and the speedups, ratios taken in one run, stay
+    // meaningful (on a shared machine a load burst during a block of analytic repeats
+    // alone moved the ratio to N = 16 by 30%). The first round's outputs are kept.
+    let configs: Vec<(Sampling, u32)> = opts
+        .strategies
+        .iter()
+        .flat_map(|&st| opts.samples.iter().map(move |&n| (st, n)))
+        .collect();
+    let total = opts.repeat as u64 * (1 + configs.len() as u64);
+    let mut done = 0;
+    let mut a_reps = Vec::new();
     let mut analytic_out = None;
-    for k in 0..opts.repeat {
-        progress("analytic", k as u64, opts.repeat as u64);
+    let mut s_reps: Vec<Vec<PhaseTimes>> = vec![Vec::new(); configs.len()];
+    let mut s_out: Vec<Option<(ShadowStats, Frame)>> = vec![None; configs.len()];
+    for _ in 0..opts.repeat {
+        progress("timed runs", done, total);
         let (times, result, frame) =
             analytic_once(scene, &g, &receivers, &index, &per_light, opts.accel, &rob)?;
-        reps.push(times);
+        a_reps.push(times);
         if analytic_out.is_none() {
             analytic_out = Some((result, frame));
         }
+        done += 1;
+        for (k, &(strategy, n)) in configs.iter().enumerate() {
+            progress("timed runs", done, total);
+            let method = Method::Sampled {
+                samples: n,
+                sampling: strategy,
+            };
+            let t = Instant::now();
+            let r = render::shadow_pass(scene, &prepared, &receivers, &method)
+                .map_err(|e| ReportError::Options(e.to_string()))?;
+            let rays_s = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let f = render::shade(scene, &g, &index, &r);
+            let shade_s = t.elapsed().as_secs_f64();
+            s_reps[k].push(PhaseTimes {
+                rays_s: Some(rays_s),
+                shade_s,
+                shadow_s: rays_s + shade_s,
+                ..Default::default()
+            });
+            if s_out[k].is_none() {
+                s_out[k] = Some((r.stats, f));
+            }
+            done += 1;
+        }
     }
-    progress("analytic", opts.repeat as u64, opts.repeat as u64);
+    progress("timed runs", total, total);
     let Some((a_result, a_frame)) = analytic_out else {
         return Err(ReportError::Options("repeat must be at least 1".into()));
     };
-    let a_times = median_times(&reps);
+    let a_times = median_times(&a_reps);
 
     // Reference.
     let (ref_frame, ref_result, ref_s, tol) = match opts.reference {
@@ -359,58 +397,26 @@ pub fn compare(
         frame: a_frame,
     });
 
-    // Sampled.
-    let total = (opts.strategies.len() * opts.samples.len()) as u64 * opts.repeat as u64;
-    let mut done = 0;
-    for &strategy in &opts.strategies {
-        for &n in &opts.samples {
-            let method = Method::Sampled {
-                samples: n,
-                sampling: strategy,
-            };
-            let mut reps = Vec::new();
-            let mut out = None;
-            for _ in 0..opts.repeat {
-                progress("sampled", done, total);
-                let t = Instant::now();
-                let r = render::shadow_pass(scene, &prepared, &receivers, &method)
-                    .map_err(|e| ReportError::Options(e.to_string()))?;
-                let rays_s = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                let f = render::shade(scene, &g, &index, &r);
-                let shade_s = t.elapsed().as_secs_f64();
-                reps.push(PhaseTimes {
-                    rays_s: Some(rays_s),
-                    shade_s,
-                    shadow_s: rays_s + shade_s,
-                    ..Default::default()
-                });
-                if out.is_none() {
-                    out = Some((r, f));
-                }
-                done += 1;
-            }
-            let Some((r, f)) = out else { continue };
-            let times = median_times(&reps);
-            let (err, pen) = errors(&f, &ref_frame, &penumbra);
-            runs.push(Run {
-                method: "sampled",
-                strategy: Some(strategy),
-                samples: Some(n),
-                sectors: None,
-                bands: None,
-                speedup: ratio(times.shadow_s, a_times.shadow_s),
-                times,
-                rays: r.stats.rays,
-                error: err,
-                psnr: psnr(peak, err.rmse),
-                penumbra: pen,
-                stats: r.stats,
-                frame: f,
-            });
-        }
+    for (((strategy, n), reps), out) in configs.into_iter().zip(s_reps).zip(s_out) {
+        let Some((stats, f)) = out else { continue };
+        let times = median_times(&reps);
+        let (err, pen) = errors(&f, &ref_frame, &penumbra);
+        runs.push(Run {
+            method: "sampled",
+            strategy: Some(strategy),
+            samples: Some(n),
+            sectors: None,
+            bands: None,
+            speedup: ratio(times.shadow_s, a_times.shadow_s),
+            times,
+            rays: stats.rays,
+            error: err,
+            psnr: psnr(peak, err.rmse),
+            penumbra: pen,
+            stats,
+            frame: f,
+        });
     }
-    progress("sampled", total, total);
 
     let env = Environment {
         cpu: cpu_model(),
