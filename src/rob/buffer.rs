@@ -4,7 +4,9 @@
 //! Frame and angles: frame.rs. The buffer has n sectors (theta) x m bands (phi/psi); cell
 //! (i, j) lists the spans (piece restricted to sector i) that may reach section (i, j),
 //! each with its bounds r_min, theta_min, theta_max, phi_max, psi_max stored as f32 rounded
-//! outward, sorted by r_min. A query at P reads its one cell, walks the list while
+//! outward, sorted by r_min. phi and psi are stored and compared as their band coordinates
+//! `(1 - cos) / 2` (frame.rs), which order points as the angles do and cost no atan2; the
+//! bands are uniform in them. A query at P reads its one cell, walks the list while
 //! r_min < r_P, applies the five formulas, and clips the light against each surviving
 //! span's edge pair.
 
