@@ -58,7 +58,8 @@ pub struct BuildStats {
     pub edge_on: usize,
     /// Trapezia and triangles after the cut at vertex angles and theta = 0.
     pub pieces: usize,
-    /// Spans (pieces restricted to one sector).
+    /// Spans (pieces restricted to one sector) stored; a build filtered by receivers keeps
+    /// only those some receiver can read.
     pub spans: usize,
     /// Entries stored over all cells (a span in each band it may reach).
     pub entries: usize,
