@@ -401,24 +401,11 @@ pub fn seg_r2_min(a: DVec3, b: DVec3) -> f64 {
 /// derivative vanishes at the single t = (p e - q c) / (q e - p f).
 pub fn seg_phi_max(a: DVec3, b: DVec3) -> f64 {
     let phi = |x: DVec3| phi_of(x.x.hypot(x.y), x.z);
-    let mut m = phi(a).max(phi(b));
-    let v0 = a - DVec3::Z;
-    let d = b - a;
-    let (p, q, c, e, f) = (
-        v0.z,
-        d.z,
-        v0.length_squared(),
-        v0.dot(d),
-        d.length_squared(),
-    );
-    let den = q * e - p * f;
-    if den != 0.0 {
-        let t = (p * e - q * c) / den;
-        if t > 0.0 && t < 1.0 {
-            m = m.max(phi(a + t * d));
-        }
+    let m = phi(a).max(phi(b));
+    match phi_critical(a, b) {
+        Some(t) => m.max(phi(a + t * (b - a))),
+        None => m,
     }
-    m
 }
 
 #[cfg(test)]
@@ -430,20 +417,18 @@ mod tests {
         DVec3::new(x, y, z)
     }
 
+    /// A point of the cube [-3, 3]^3, coordinates drawn in x, y, z order.
+    fn rand_point(rng: &mut Rng) -> DVec3 {
+        let x = rng.range(-3.0, 3.0);
+        let y = rng.range(-3.0, 3.0);
+        v(x, y, rng.range(-3.0, 3.0))
+    }
+
     #[test]
     fn arg_max_agrees_with_seg_phi_max() {
         let mut rng = Rng::new(12);
         for _ in 0..500 {
-            let a = v(
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-            );
-            let b = v(
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-            );
+            let (a, b) = (rand_point(&mut rng), rand_point(&mut rng));
             let mut am = PhiArgMax::default();
             am.segment(a, b);
             // The same points compared through cosines instead of angles: equal to a few ulps.
@@ -455,16 +440,7 @@ mod tests {
     fn seg_phi_max_matches_dense_sampling() {
         let mut rng = Rng::new(11);
         for _ in 0..500 {
-            let a = v(
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-            );
-            let b = v(
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-                rng.range(-3.0, 3.0),
-            );
+            let (a, b) = (rand_point(&mut rng), rand_point(&mut rng));
             let m = seg_phi_max(a, b);
             let mut dense: f64 = 0.0;
             for i in 0..=2000 {
