@@ -39,7 +39,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
-use crate::light::Kernel;
+use crate::light::{Kernel, LightGeometry};
 use crate::render::{self, primary, RenderError};
 use crate::report::compare::median;
 use crate::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions, VisibleSet};
@@ -492,6 +492,7 @@ fn select_pass(built: &[Built], receivers: &[Receiver]) -> u64 {
 /// form. Returns E per `[receiver * lights + light]` and the counters.
 fn full_pass(scene: &Scene, built: &[Built], receivers: &[Receiver]) -> (Vec<f64>, QueryCounters) {
     let nl = scene.lights.len();
+    let geoms: Vec<LightGeometry> = scene.lights.iter().map(LightGeometry::of).collect();
     let mut e = vec![0.0; receivers.len() * nl];
     let c = receivers
         .par_chunks(CHUNK)
@@ -499,9 +500,11 @@ fn full_pass(scene: &Scene, built: &[Built], receivers: &[Receiver]) -> (Vec<f64
         .map_init(Vec::new, |scratch, (rs, e)| {
             let mut c = QueryCounters::default();
             for (i, r) in rs.iter().enumerate() {
-                for (li, (light, b)) in scene.lights.iter().zip(built).enumerate() {
+                for (li, ((light, geom), b)) in
+                    scene.lights.iter().zip(&geoms).zip(built).enumerate()
+                {
                     b.set().visible(r.x, scratch, &mut c);
-                    let k = Kernel::new(light, r.x, r.n);
+                    let k = Kernel::with_geometry(geom, r.x, r.n);
                     e[i * nl + li] = light.intensity * k.integral_over(scratch);
                 }
             }

@@ -100,6 +100,14 @@ impl std::ops::AddAssign for QueryCounters {
     }
 }
 
+/// The cell (sector * m + band) read by a receiver with rotation theta and phi band
+/// coordinate u_phi: the one place both the build's receiver filter and the query derive
+/// it, so that they agree exactly.
+#[inline]
+fn cell_index(theta: f64, u_phi: f64, n: u32, m: u32) -> u32 {
+    sector_of(theta, n) * m + band_of(u_phi, m)
+}
+
 /// Rounds down to f32, then one more ulp: the f64 value itself carries a few ulps of
 /// rounding, which the extra f32 ulp (2^-24 relative) more than covers.
 #[inline]
@@ -204,9 +212,14 @@ impl Rob {
         // scenes, 2 threads): the whole build was as fast or faster up to ~15,000 triangles
         // against ~200,000 receivers (teapot-grid 6.9 vs 10.3 ms, sample-b 0.9 vs 5.1 ms),
         // equal at 10^5 triangles, and 2.5x slower at 10^6 (1.41 vs 0.57 s; 849 vs 279 MiB).
-        let filter = receivers
-            .filter(|rs| occ.len().saturating_mul(FILTER_RECEIVERS_PER_TRIANGLE) >= rs.len());
+        let filter = receivers.filter(|rs| Self::filters(occ, rs.len()));
         Self::build_inner(light, occ, opts, filter)
+    }
+
+    /// Whether `build_for` filters a buffer over `occ` to `receivers` points (see there);
+    /// a caller that must gather the points can skip that work otherwise.
+    pub fn filters(occ: &Occluders, receivers: usize) -> bool {
+        occ.len().saturating_mul(FILTER_RECEIVERS_PER_TRIANGLE) >= receivers
     }
 
     /// Builds the buffer of `light` over `occ` with only the cells that one of the world
@@ -251,8 +264,8 @@ impl Rob {
                     for &x in ch {
                         let p = frame.to_frame(x);
                         let r = p.x.hypot(p.y);
-                        let cell = sector_of(theta_of(p.x, p.y), n) * m
-                            + band_of(phi_coord(r * r, p.z), m);
+                        // psi is not needed here: the cell only (Cyl would compute it).
+                        let cell = cell_index(theta_of(p.x, p.y), phi_coord(r * r, p.z), n, m);
                         match out.last_mut() {
                             Some((c, rm)) if *c == cell => *rm = rm.max(r),
                             _ => out.push((cell, r)),
@@ -549,7 +562,7 @@ impl Rob {
     /// false to stop the walk.
     #[inline]
     fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(u32) -> bool) {
-        let cell = (sector_of(cyl.theta, self.n) * self.m + band_of(cyl.phi, self.m)) as usize;
+        let cell = cell_index(cyl.theta, cyl.phi, self.n, self.m) as usize;
         let (s, e) = (
             self.cell_start[cell] as usize,
             self.cell_start[cell + 1] as usize,
@@ -599,6 +612,8 @@ impl Rob {
                     mask |= ((ins & ok) as u32) << j;
                 }
             } else {
+                // The same test lane by lane for a cell's short last block (padding it into
+                // a full block measured ~15% slower on the whole selection).
                 for j in 0..n {
                     let k = i + j;
                     let ins = c.r_min[k] < r_up;

@@ -46,8 +46,13 @@ impl<'a> AnalyticLights<'a> {
         receivers: Option<&[Receiver]>,
     ) -> Result<Self, ResolutionError> {
         let t = Instant::now();
-        let points: Option<Vec<glam::DVec3>> =
-            receivers.map(|rs| rs.par_iter().map(|r| r.x).collect());
+        // The receivers' points, gathered only when some buffer will filter to them.
+        let filtering = accel == Accel::Rob
+            && receivers
+                .is_some_and(|rs| (0..lights.len()).any(|li| Rob::filters(occ_of(li), rs.len())));
+        let points: Option<Vec<glam::DVec3>> = receivers
+            .filter(|_| filtering)
+            .map(|rs| rs.par_iter().map(|r| r.x).collect());
         // The lights' clippers are independent: built in parallel (each build is parallel
         // inside too), collected in light order.
         type Clipper<'c> = Option<Box<dyn VisibleSet + Send + 'c>>;
@@ -248,13 +253,14 @@ pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver])
 pub fn unoccluded(lights: &[LinearLight], receivers: &[Receiver]) -> ShadowResult {
     let nl = lights.len();
     let t = Instant::now();
+    let geoms: Vec<LightGeometry> = lights.iter().map(LightGeometry::of).collect();
     let mut irradiance = vec![0.0; receivers.len() * nl];
     irradiance
         .par_chunks_mut(nl.max(1))
         .zip(receivers.par_iter())
         .for_each(|(e, r)| {
-            for (li, l) in lights.iter().enumerate() {
-                e[li] = l.intensity * Kernel::new(l, r.x, r.n).integral(0.0, 1.0);
+            for (li, (l, g)) in lights.iter().zip(&geoms).enumerate() {
+                e[li] = l.intensity * Kernel::with_geometry(g, r.x, r.n).integral(0.0, 1.0);
             }
         });
     ShadowResult {
