@@ -12,7 +12,6 @@ use std::time::Instant;
 
 use crate::conventional::ResolutionError;
 use crate::embree::{self, EmbreeError};
-use crate::rob::Occluders;
 use crate::scene::{RenderSettings, Scene, ShadowMode};
 use crate::shadows::{analytic, sampled, Accel, AccelOptions, Method, ShadowResult};
 
@@ -86,20 +85,7 @@ pub fn shadow_pass(
             *sampling,
         ),
         Method::Analytic { accel, opts } => {
-            // Per light, only the meshes that can shadow some receiver.
-            let occ: Vec<Occluders> = scene
-                .lights
-                .iter()
-                .map(|l| analytic::occluders_for(scene, l, receivers))
-                .collect();
-            analytic::AnalyticLights::build_each(
-                &scene.lights,
-                &occ,
-                *accel,
-                opts,
-                Some(receivers),
-            )?
-            .shade(receivers, false)
+            analytic::shade_streamed(scene, receivers, *accel, opts, false)?
         }
     })
 }

@@ -36,7 +36,7 @@ use super::ReportError;
 use crate::render::{self, primary, Frame, GBuffer};
 use crate::rob::{Occluders, QueryCounters, RobOptions};
 use crate::scene::{Sampling, Scene};
-use crate::shadows::analytic::{occluders_for, AnalyticLights};
+use crate::shadows::analytic::{occluders_for, shade_streamed, AnalyticLights};
 use crate::shadows::{Accel, AccelOptions, Method, Receiver, ShadowResult, ShadowStats};
 
 /// What the comparison is measured against.
@@ -469,12 +469,14 @@ fn analytic_once(
     rob: &AccelOptions,
 ) -> Result<(PhaseTimes, ShadowResult, Frame), ReportError> {
     const CHUNK: usize = 256;
-    let t = Instant::now();
+    // The timed pass is the renderer's own (lights streamed, see `shade_streamed`); the
+    // selection and query passes below, which only split its time, read clippers of all
+    // lights built beforehand, untimed.
+    let result = shade_streamed(scene, receivers, accel, rob, false)
+        .map_err(|e| ReportError::Options(e.to_string()))?;
+    let (build_s, full_s) = (result.stats.build_s, result.stats.query_s);
     let lights = AnalyticLights::build_each(&scene.lights, per_light, accel, rob, Some(receivers))
         .map_err(|e| ReportError::Options(e.to_string()))?;
-    let build_s = t.elapsed().as_secs_f64();
-    let result = lights.shade(receivers, false);
-    let full_s = result.stats.query_s;
     let nl = scene.lights.len();
 
     let t = Instant::now();
@@ -517,7 +519,9 @@ fn analytic_once(
         clip_s: Some(clip_s),
         rays_s: None,
         shade_s,
-        shadow_s: build_s + select_s + clip_s + shade_s,
+        // The timed pass as the renderer runs it; the phases above split it only
+        // approximately (the split passes read whole buffers in receiver order).
+        shadow_s: build_s + full_s + lambert_s,
     };
     Ok((times, result, frame))
 }

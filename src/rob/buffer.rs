@@ -11,6 +11,8 @@
 //! span's edge pair.
 
 use std::f64::consts::TAU;
+use std::ops::Range;
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -65,8 +67,12 @@ pub struct BuildStats {
     pub entries: usize,
     /// Cells with at least one entry.
     pub cells_filled: usize,
-    /// Bytes held by the buffer (cells, entries, pieces).
+    /// Bytes held by the buffer (cells, entries, pieces); for a buffer laid out a range of
+    /// sectors at a time, the most held at once (the plan and its largest range).
     pub bytes: usize,
+    /// Sector ranges the cells were laid out in, one after the other (1: all at once; 0:
+    /// no cells laid out).
+    pub groups: usize,
     /// Wall time of the build, seconds.
     pub build_s: f64,
 }
@@ -125,20 +131,49 @@ pub(crate) fn f32_up(x: f64) -> f32 {
     f.next_up()
 }
 
-/// The ray-oriented buffer of one light.
+/// The ray-oriented buffer of one light, or of a contiguous range of its sectors
+/// (`SpanPlan::cells`): a query must then come from a point of those sectors
+/// (`SpanPlan::sector_of`), or it would miss the occluders of the others.
 #[derive(Debug)]
 pub struct Rob {
     frame: LightFrame,
     n: u32,
     m: u32,
-    /// Entries of cell c = sector * m + band are cell_start[c]..cell_start[c + 1].
+    /// The sectors held: `sectors.start..sectors.end` of 0..n.
+    sectors: Range<u32>,
+    /// Entries of cell c = (sector - sectors.start) * m + band are
+    /// cell_start[c]..cell_start[c + 1].
     cell_start: Vec<u32>,
     /// All cells' entries, each cell's sorted by r_min, as structure of arrays so that the
     /// five formulas run over contiguous f32 lanes.
     cells: CellArrays,
-    pieces: Vec<Piece>,
+    /// Shared by every sector range of one plan.
+    pieces: Arc<[Piece]>,
     /// Heights where the axis line meets an occluder, for receivers on the axis.
-    axis_hits: Vec<f64>,
+    axis_hits: Arc<[f64]>,
+    stats: BuildStats,
+}
+
+/// The first phase of a build (seed Fig. 3.9 up to the spans): the light's pieces and every
+/// span with its bounds and band range, sorted by (sector, r_min, piece), with the entry
+/// count of every cell. The cells themselves, 24 bytes an entry and most of a buffer's
+/// memory, are laid out from it for any contiguous range of sectors (`cells`), so that a
+/// light's buffer can be built and queried a range at a time in bounded memory; a range
+/// of all sectors is the whole buffer (`Rob::build`), entry for entry.
+pub struct SpanPlan {
+    frame: LightFrame,
+    n: u32,
+    m: u32,
+    spans: Vec<Span>,
+    /// Spans of sector i are spans[sector_start[i]..sector_start[i + 1]].
+    sector_start: Vec<usize>,
+    /// Entries of each cell (sector * m + band), after the receiver filter.
+    counts: Vec<u32>,
+    /// The receiver filter: per cell, the largest r of the receivers that read it.
+    r_max: Option<Vec<f64>>,
+    pieces: Arc<[Piece]>,
+    axis_hits: Arc<[f64]>,
+    /// What the plan took (entries, cells and bytes are those of the whole buffer).
     stats: BuildStats,
 }
 
@@ -241,6 +276,23 @@ impl Rob {
         opts: &RobOptions,
         filter: Option<&[DVec3]>,
     ) -> Rob {
+        let start = Instant::now();
+        let plan = SpanPlan::new(light, occ, opts, filter);
+        let mut rob = plan.cells(0..plan.n);
+        rob.stats.build_s = start.elapsed().as_secs_f64();
+        rob
+    }
+}
+
+impl SpanPlan {
+    /// The spans of `light`'s buffer over `occ` (see `Rob::build_for` for `filter`: with
+    /// it, only the spans and entries some of those points can read are kept).
+    pub fn new(
+        light: &LinearLight,
+        occ: &Occluders,
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
         let start = Instant::now();
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
         let cells = (n * m) as usize;
@@ -394,22 +446,21 @@ impl Rob {
                 .then(x.entry.r_min.total_cmp(&y.entry.r_min))
                 .then(x.entry.piece.cmp(&y.entry.piece))
         });
-        let mut by_sector: Vec<&[Span]> = Vec::with_capacity(n as usize);
-        let mut rest = spans.as_slice();
+        let mut sector_start = Vec::with_capacity(n as usize + 1);
+        sector_start.push(0usize);
+        let mut at = 0usize;
         for i in 0..n {
-            let k = rest.partition_point(|s| s.sector == i);
-            by_sector.push(&rest[..k]);
-            rest = &rest[k..];
+            at += spans[at..].partition_point(|s| s.sector == i);
+            sector_start.push(at);
         }
 
         // Count per cell, sector by sector in parallel (a sector owns m consecutive cells).
         let mut counts = vec![0u32; cells];
         counts
             .par_chunks_mut(m as usize)
-            .zip(by_sector.par_iter())
             .enumerate()
-            .for_each(|(i, (cnt, ss))| {
-                for s in ss.iter() {
+            .for_each(|(i, cnt)| {
+                for s in &spans[sector_start[i]..sector_start[i + 1]] {
                     for j in s.bands[0]..=s.bands[1] {
                         if wanted(i * m as usize + j as usize, s.entry.r_min) {
                             cnt[j as usize] += 1;
@@ -417,10 +468,117 @@ impl Rob {
                     }
                 }
             });
-        let mut cell_start = Vec::with_capacity(cells + 1);
+        let entries: u64 = counts.iter().map(|&c| c as u64).sum();
+        let cells_filled = counts.iter().filter(|&&c| c > 0).count();
+        let pieces: Arc<[Piece]> = pieces.into();
+        let stats = BuildStats {
+            triangles: occ.len(),
+            culled,
+            edge_on,
+            pieces: pieces.len(),
+            spans: spans.len(),
+            entries: entries as usize,
+            cells_filled,
+            bytes: 0,
+            groups: 0,
+            build_s: 0.0,
+        };
+        let mut plan = SpanPlan {
+            frame,
+            n,
+            m,
+            spans,
+            sector_start,
+            counts,
+            r_max,
+            pieces,
+            axis_hits: axis_hits.into(),
+            stats,
+        };
+        plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
+        plan.stats.build_s = start.elapsed().as_secs_f64();
+        plan
+    }
+
+    /// Bytes the plan holds (spans, counts, filter, pieces), without any cells.
+    fn bytes(&self) -> usize {
+        self.spans.len() * std::mem::size_of::<Span>()
+            + self.sector_start.len() * 8
+            + self.counts.len() * 4
+            + self.r_max.as_ref().map_or(0, |r| r.len() * 8)
+            + self.pieces.len() * std::mem::size_of::<Piece>()
+            + self.axis_hits.len() * 8
+    }
+
+    /// Whether an entry with this r_min in this cell can be read by some receiver of the
+    /// filter (always, without one).
+    #[inline]
+    fn wanted(&self, cell: usize, r_min: f32) -> bool {
+        self.r_max
+            .as_ref()
+            .is_none_or(|rm| (r_min as f64) < rm[cell])
+    }
+
+    /// Number of sectors n.
+    pub fn sectors(&self) -> u32 {
+        self.n
+    }
+
+    /// What the plan took; entries and cells are those of the whole buffer, bytes what the
+    /// whole buffer would hold.
+    pub fn stats(&self) -> &BuildStats {
+        &self.stats
+    }
+
+    /// True when no receiver it was built for can be shadowed (see `Rob::is_empty`).
+    pub fn is_empty(&self) -> bool {
+        self.stats.entries == 0 && self.axis_hits.is_empty()
+    }
+
+    /// The sector whose cells a query from world point `x` reads, computed exactly as the
+    /// query computes it; None for a point on the axis, which reads no cell (any range
+    /// answers it).
+    pub fn sector_of(&self, x: DVec3) -> Option<u32> {
+        let p = self.frame.to_frame(x);
+        let lp = LightPlane::of(p)?;
+        let cyl = Cyl::with_r(p, lp.r_p);
+        Some(cell_index(cyl.theta, cyl.phi, self.n, self.m) / self.m)
+    }
+
+    /// Contiguous sector ranges covering 0..n in order, each holding at most `max_entries`
+    /// entries (a single sector holding more gets a range of its own).
+    pub fn ranges(&self, max_entries: usize) -> Vec<Range<u32>> {
+        let m = self.m as usize;
+        let mut out = Vec::new();
+        let (mut lo, mut acc) = (0u32, 0usize);
+        for i in 0..self.n {
+            let e: usize = self.counts[i as usize * m..(i as usize + 1) * m]
+                .iter()
+                .map(|&c| c as usize)
+                .sum();
+            if i > lo && acc + e > max_entries {
+                out.push(lo..i);
+                (lo, acc) = (i, 0);
+            }
+            acc += e;
+        }
+        out.push(lo..self.n);
+        out
+    }
+
+    /// The buffer's cells for the sectors `sectors` (a sub-range of 0..n): exactly the
+    /// entries, in the same order, that the whole buffer holds in those cells.
+    pub fn cells(&self, sectors: Range<u32>) -> Rob {
+        let start = Instant::now();
+        let (n, m) = (self.n, self.m);
+        let sectors = sectors.start.min(n)..sectors.end.min(n).max(sectors.start.min(n));
+        let (s0, s1) = (sectors.start as usize, sectors.end as usize);
+        let mu = m as usize;
+        let counts = &self.counts[s0 * mu..s1 * mu];
+        let mut cell_start = Vec::with_capacity(counts.len() + 1);
         let mut acc = 0u64;
         cell_start.push(0u32);
-        for &c in &counts {
+        for &c in counts {
             acc += c as u64;
             // The u32 offsets address up to 2^32 entries (96 GiB of them): far beyond the
             // machine; saturate rather than wrap if it were ever exceeded.
@@ -428,7 +586,6 @@ impl Rob {
         }
         let total = acc.min(u32::MAX as u64) as usize;
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
-
         // Scatter, sector by sector in parallel, straight into the cell arrays: each sector
         // owns one contiguous range of every array.
         let mut cells = CellArrays {
@@ -439,8 +596,8 @@ impl Rob {
             psi_max: vec![0.0; total],
             piece: vec![0; total],
         };
-        let lens: Vec<usize> = (0..n as usize)
-            .map(|i| (cell_start[(i + 1) * m as usize] - cell_start[i * m as usize]) as usize)
+        let lens: Vec<usize> = (0..s1 - s0)
+            .map(|i| (cell_start[(i + 1) * mu] - cell_start[i * mu]) as usize)
             .collect();
         fn split<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
             let mut out = Vec::with_capacity(lens.len());
@@ -460,7 +617,7 @@ impl Rob {
             split(&mut c.psi_max, &lens),
             split(&mut c.piece, &lens),
         );
-        let mut sectors: Vec<_> = r
+        let mut arrays: Vec<_> = r
             .into_iter()
             .zip(t0)
             .zip(t1)
@@ -469,18 +626,18 @@ impl Rob {
             .zip(pc)
             .map(|(((((r, t0), t1), ph), ps), pc)| (r, t0, t1, ph, ps, pc))
             .collect();
-        sectors
+        arrays
             .par_iter_mut()
-            .zip(by_sector.par_iter())
             .enumerate()
-            .for_each(|(i, ((r, t0, t1, ph, ps, pc), ss))| {
-                let base = cell_start[i * m as usize] as usize;
-                let mut fill: Vec<usize> = (0..m as usize)
-                    .map(|j| cell_start[i * m as usize + j] as usize - base)
+            .for_each(|(k, (r, t0, t1, ph, ps, pc))| {
+                let i = s0 + k;
+                let base = cell_start[k * mu] as usize;
+                let mut fill: Vec<usize> = (0..mu)
+                    .map(|j| cell_start[k * mu + j] as usize - base)
                     .collect();
-                for s in ss.iter() {
+                for s in &self.spans[self.sector_start[i]..self.sector_start[i + 1]] {
                     for j in s.bands[0]..=s.bands[1] {
-                        if wanted(i * m as usize + j as usize, s.entry.r_min) {
+                        if self.wanted(i * mu + j as usize, s.entry.r_min) {
                             let at = &mut fill[j as usize];
                             if *at < r.len() {
                                 let e = &s.entry;
@@ -496,37 +653,41 @@ impl Rob {
                     }
                 }
             });
-        drop(sectors);
+        drop(arrays);
 
         let mut rob = Rob {
-            frame,
+            frame: self.frame.clone(),
             n,
             m,
+            sectors,
             cell_start,
             cells,
-            pieces,
-            axis_hits,
+            pieces: self.pieces.clone(),
+            axis_hits: self.axis_hits.clone(),
             stats: BuildStats::default(),
         };
         rob.stats = BuildStats {
-            triangles: occ.len(),
-            culled,
-            edge_on,
-            pieces: rob.pieces.len(),
-            spans: spans.len(),
             entries: total,
             cells_filled,
-            bytes: rob.bytes(),
-            build_s: start.elapsed().as_secs_f64(),
+            bytes: self.bytes() + rob.cells.len() * ENTRY_BYTES + rob.cell_start.len() * 4,
+            groups: 1,
+            build_s: self.stats.build_s + start.elapsed().as_secs_f64(),
+            ..self.stats.clone()
         };
         rob
     }
+}
 
-    fn bytes(&self) -> usize {
-        self.cell_start.len() * 4
-            + self.cells.len() * ENTRY_BYTES
-            + self.pieces.len() * std::mem::size_of::<Piece>()
-            + self.axis_hits.len() * 8
+impl Rob {
+    /// Index in 0..n*m of the first cell held.
+    #[inline]
+    fn first_cell(&self) -> usize {
+        (self.sectors.start * self.m) as usize
+    }
+
+    /// The sectors whose cells this buffer holds (0..n for a whole buffer).
+    pub fn sectors(&self) -> Range<u32> {
+        self.sectors.clone()
     }
 
     /// True when no receiver it was built for can be shadowed: no entry in any cell and no
@@ -562,7 +723,16 @@ impl Rob {
     /// false to stop the walk.
     #[inline]
     fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(u32) -> bool) {
-        let cell = cell_index(cyl.theta, cyl.phi, self.n, self.m) as usize;
+        // A point of a sector this range does not hold has no cell here (the caller
+        // queries only points of the range, see `SpanPlan::sector_of`).
+        let Some(cell) =
+            (cell_index(cyl.theta, cyl.phi, self.n, self.m) as usize).checked_sub(self.first_cell())
+        else {
+            return;
+        };
+        if cell + 1 >= self.cell_start.len() {
+            return;
+        }
         let (s, e) = (
             self.cell_start[cell] as usize,
             self.cell_start[cell + 1] as usize,

@@ -14,7 +14,7 @@ pub mod occluders;
 pub mod pieces;
 
 pub use brute::Brute;
-pub use buffer::{BuildStats, QueryCounters, Rob, RobOptions};
+pub use buffer::{BuildStats, QueryCounters, Rob, RobOptions, SpanPlan, ENTRY_BYTES};
 pub use occluders::Occluders;
 
 use glam::DVec3;

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use super::{Accel, AccelOptions, Receiver, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
-use crate::rob::{Brute, Occluders, QueryCounters, Rob, VisibleSet};
+use crate::rob::{
+    BuildStats, Brute, Occluders, QueryCounters, Rob, SpanPlan, VisibleSet, ENTRY_BYTES,
+};
 use crate::scene::{Mesh, Scene};
 use glam::DVec3;
 
@@ -59,27 +61,7 @@ impl<'a> AnalyticLights<'a> {
         let clippers: Vec<Clipper<'a>> = lights
             .par_iter()
             .enumerate()
-            .map(|(li, l)| -> Result<Clipper<'a>, ResolutionError> {
-                let occ = occ_of(li);
-                if occ.is_empty() {
-                    return Ok(None);
-                }
-                let (n, g) = (opts.rob.sectors, opts.grid);
-                Ok(Some(match accel {
-                    Accel::Rob => {
-                        let rob = Rob::build_for(l, occ, &opts.rob, points.as_deref());
-                        // Nothing can shadow the receivers: keep no buffer at all.
-                        if rob.is_empty() {
-                            return Ok(None);
-                        }
-                        Box::new(rob)
-                    }
-                    Accel::LightBuffer => Box::new(LightBuffer::build(l, occ, n)?),
-                    Accel::Grid => Box::new(Grid::build(l, occ, g)?),
-                    Accel::Combined => Box::new(Combined::build(l, occ, n, g)?),
-                    Accel::Brute => Box::new(Brute::new(l, occ)),
-                }))
-            })
+            .map(|(li, l)| build_clipper(l, occ_of(li), accel, opts, points.as_deref()))
             .collect::<Result<_, _>>()?;
         Ok(AnalyticLights {
             lights,
@@ -181,6 +163,237 @@ impl<'a> AnalyticLights<'a> {
             },
         }
     }
+}
+
+/// The most bytes of cells a light's ray-oriented buffer lays out at once in
+/// `shade_streamed`: a buffer with more is laid out and queried a range of sectors at a
+/// time. 32 MiB keeps an analytic render's peak memory near a sampled one's on scenes of
+/// 10^5 triangles, where a whole buffer holds 100 to 150 MiB; the ranges cost one extra
+/// frame mapping per receiver and light, and nothing in the result.
+pub const CELL_BUDGET_BYTES: usize = 32 << 20;
+
+/// Analytic shadows of `receivers` in memory that does not grow with the number of
+/// lights: one light at a time, its occluders gathered (`occluders_for`), its clipper
+/// built, every receiver queried and integrated, and all of it freed before the next
+/// light. The ray-oriented buffer's cells are in addition laid out a range of sectors at a
+/// time when they would hold more than `CELL_BUDGET_BYTES`, each range queried by the
+/// receivers that read it. Every receiver's result is computed exactly as
+/// `AnalyticLights::build_each(..).shade(..)` computes it, so the two agree bit for bit.
+///
+/// `ShadowStats::build_s` counts the occluder gathering and the builds; `query_s` the
+/// queries and integration.
+pub fn shade_streamed(
+    scene: &Scene,
+    receivers: &[Receiver],
+    accel: Accel,
+    opts: &AccelOptions,
+    keep_intervals: bool,
+) -> Result<ShadowResult, ResolutionError> {
+    shade_streamed_within(scene, receivers, accel, opts, keep_intervals, CELL_BUDGET_BYTES)
+}
+
+/// `shade_streamed` with at most `cell_budget_bytes` of buffer cells laid out at once
+/// (at least one sector's worth).
+pub fn shade_streamed_within(
+    scene: &Scene,
+    receivers: &[Receiver],
+    accel: Accel,
+    opts: &AccelOptions,
+    keep_intervals: bool,
+    cell_budget_bytes: usize,
+) -> Result<ShadowResult, ResolutionError> {
+    let lights = &scene.lights;
+    let nl = lights.len();
+    let nr = receivers.len();
+    let mut irradiance = vec![0.0; nr * nl];
+    let mut fraction = vec![0.0; nr * nl];
+    let mut intervals = keep_intervals.then(|| vec![Vec::new(); nr * nl]);
+    let mut builds = Vec::with_capacity(nl);
+    let (mut build_s, mut query_s) = (0.0, 0.0);
+    let mut counters = QueryCounters::default();
+    // The receivers' points, gathered once, when the first buffer filters to them.
+    let points: std::sync::OnceLock<Vec<DVec3>> = std::sync::OnceLock::new();
+    let all: Vec<u32> = (0..nr as u32).collect();
+
+    for (li, light) in lights.iter().enumerate() {
+        let t = Instant::now();
+        let geom = LightGeometry::of(light);
+        let occ = occluders_for(scene, light, receivers);
+        // The clipper of this light, or one clipper per sector range with the receivers
+        // that read it; None: nothing can shadow any receiver.
+        let mut stats: Option<BuildStats> = None;
+        let mut query = |clipper: Option<&dyn VisibleSet>, who: &[u32], stats_s: &mut f64| {
+            let t = Instant::now();
+            let (col, c) = query_column(light, &geom, clipper, receivers, who, keep_intervals);
+            counters += c;
+            for (&ri, (e, f, iv)) in who.iter().zip(col) {
+                let k = ri as usize * nl + li;
+                irradiance[k] = e;
+                fraction[k] = f;
+                if let (Some(ivs), Some(iv)) = (intervals.as_mut(), iv) {
+                    ivs[k] = iv;
+                }
+            }
+            *stats_s += t.elapsed().as_secs_f64();
+        };
+        if occ.is_empty() {
+            build_s += t.elapsed().as_secs_f64();
+            query(None, &all, &mut query_s);
+            builds.push(None);
+            continue;
+        }
+        match accel {
+            Accel::Rob => {
+                let filter = Rob::filters(&occ, nr)
+                    .then(|| points.get_or_init(|| receivers.par_iter().map(|r| r.x).collect()));
+                let plan = SpanPlan::new(light, &occ, &opts.rob, filter.map(|v| v.as_slice()));
+                drop(occ);
+                if plan.is_empty() {
+                    build_s += t.elapsed().as_secs_f64();
+                    query(None, &all, &mut query_s);
+                    builds.push(None);
+                    continue;
+                }
+                let ranges = plan.ranges(cell_budget_bytes / ENTRY_BYTES);
+                // Receivers by the range of the sector they read, in receiver order; a
+                // point on the axis reads no cell and goes to the first range.
+                let by_range: Vec<Vec<u32>> = if ranges.len() == 1 {
+                    vec![Vec::new()]
+                } else {
+                    let mut range_of = vec![0u32; plan.sectors() as usize];
+                    for (k, r) in ranges.iter().enumerate() {
+                        for s in r.clone() {
+                            range_of[s as usize] = k as u32;
+                        }
+                    }
+                    let which: Vec<u32> = receivers
+                        .par_iter()
+                        .map(|r| plan.sector_of(r.x).map_or(0, |s| range_of[s as usize]))
+                        .collect();
+                    let mut v = vec![Vec::new(); ranges.len()];
+                    for (ri, &k) in which.iter().enumerate() {
+                        v[k as usize].push(ri as u32);
+                    }
+                    v
+                };
+                let mut held = 0usize;
+                let mut plan_build = t.elapsed().as_secs_f64();
+                for (range, who) in ranges.iter().zip(&by_range) {
+                    let t = Instant::now();
+                    let rob = plan.cells(range.clone());
+                    plan_build += t.elapsed().as_secs_f64();
+                    held = held.max(rob.stats().bytes);
+                    let who = if ranges.len() == 1 { &all } else { who };
+                    query(Some(&rob), who, &mut query_s);
+                }
+                let mut b = plan.stats().clone();
+                b.bytes = held;
+                b.groups = ranges.len();
+                b.build_s = plan_build;
+                build_s += plan_build;
+                stats = Some(b);
+            }
+            _ => {
+                let clipper = build_clipper(light, &occ, accel, opts, None)?;
+                build_s += t.elapsed().as_secs_f64();
+                match &clipper {
+                    Some(c) => {
+                        stats = Some(c.build_stats());
+                        query(Some(c.as_ref()), &all, &mut query_s);
+                    }
+                    None => query(None, &all, &mut query_s),
+                }
+            }
+        }
+        builds.push(stats);
+    }
+    Ok(ShadowResult {
+        lights: nl,
+        irradiance,
+        visible_fraction: fraction,
+        intervals,
+        stats: ShadowStats {
+            builds,
+            build_s,
+            query_s,
+            counters,
+            rays: 0,
+        },
+    })
+}
+
+/// One light's result at the receivers `who` (indices into `receivers`), in that order:
+/// E, the visible fraction and (with `keep`) the visible intervals; with no clipper the
+/// light is unoccluded. In parallel over fixed chunks, so that it does not depend on the
+/// thread count.
+fn query_column(
+    light: &LinearLight,
+    geom: &LightGeometry,
+    clipper: Option<&dyn VisibleSet>,
+    receivers: &[Receiver],
+    who: &[u32],
+    keep: bool,
+) -> (Vec<(f64, f64, Option<Vec<[f64; 2]>>)>, QueryCounters) {
+    let parts: Vec<(Vec<(f64, f64, Option<Vec<[f64; 2]>>)>, QueryCounters)> = who
+        .par_chunks(CHUNK)
+        .map_init(Vec::new, |scratch, ch| {
+            let mut c = QueryCounters::default();
+            let out = ch
+                .iter()
+                .map(|&ri| {
+                    let r = &receivers[ri as usize];
+                    match clipper {
+                        Some(v) => v.visible(r.x, scratch, &mut c),
+                        None => {
+                            scratch.clear();
+                            scratch.push([0.0, 1.0]);
+                        }
+                    }
+                    let k = Kernel::with_geometry(geom, r.x, r.n);
+                    let e = light.intensity * k.integral_over(scratch);
+                    let f = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
+                    (e, f, keep.then(|| scratch.clone()))
+                })
+                .collect();
+            (out, c)
+        })
+        .collect();
+    let mut c = QueryCounters::default();
+    let mut out = Vec::with_capacity(who.len());
+    for (p, pc) in parts {
+        out.extend(p);
+        c += pc;
+    }
+    (out, c)
+}
+
+/// The clipper of one light over `occ` (None for no occluder, or a buffer that holds
+/// nothing for the receivers it was filtered to).
+fn build_clipper(
+    light: &LinearLight,
+    occ: &Occluders,
+    accel: Accel,
+    opts: &AccelOptions,
+    points: Option<&[DVec3]>,
+) -> Result<Option<Box<dyn VisibleSet + Send>>, ResolutionError> {
+    if occ.is_empty() {
+        return Ok(None);
+    }
+    let (n, g) = (opts.rob.sectors, opts.grid);
+    Ok(Some(match accel {
+        Accel::Rob => {
+            let rob = Rob::build_for(light, occ, &opts.rob, points);
+            // Nothing can shadow the receivers: keep no buffer at all.
+            if rob.is_empty() {
+                return Ok(None);
+            }
+            Box::new(rob)
+        }
+        Accel::LightBuffer => Box::new(LightBuffer::build(light, occ, n)?),
+        Accel::Grid => Box::new(Grid::build(light, occ, g)?),
+        Accel::Combined => Box::new(Combined::build(light, occ, n, g)?),
+        Accel::Brute => Box::new(Brute::new(light, occ)),
+    }))
 }
 
 /// Bounds of the receiver points.
