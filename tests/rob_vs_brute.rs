@@ -4,7 +4,7 @@
 use glam::DVec3;
 use penumbra::light::{Emission, LinearLight};
 use penumbra::rng::Rng;
-use penumbra::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions};
+use penumbra::rob::{Brute, Occluders, QueryCounters, Rob, RobOptions, SpanPlan};
 use proptest::prelude::*;
 
 use penumbra::stability::{endpoint_gap, sym_diff};
@@ -132,5 +132,80 @@ proptest! {
     fn prop_buffer_equals_brute_force(seed in any::<u64>(), n in 1usize..80, size in 0.05f64..1.5,
                                       sectors in 1u32..800, bands in 1u32..80) {
         check(seed, n, size, 400, &[(sectors, bands)]);
+    }
+}
+
+/// A buffer laid out a range of sectors at a time (`SpanPlan::cells`) answers every query
+/// from its range exactly as the whole buffer does (the same entries in the same order,
+/// so bit for bit), and so equals brute force where the whole buffer does; a receiver on
+/// the axis reads no cell and any range answers it.
+fn check_ranges(
+    seed: u64,
+    n_tris: usize,
+    size: f64,
+    receivers: usize,
+    res: (u32, u32),
+    max_entries: usize,
+) {
+    let (light, occ) = scene(seed, n_tris, size);
+    let opts = RobOptions {
+        sectors: res.0,
+        bands: res.1,
+        ..Default::default()
+    };
+    let whole = Rob::build(&light, &occ, &opts);
+    let plan = SpanPlan::new(&light, &occ, &opts, None);
+    let ranges = plan.ranges(max_entries);
+    // The ranges tile 0..n in order.
+    assert_eq!(ranges.first().map(|r| r.start), Some(0));
+    assert_eq!(ranges.last().map(|r| r.end), Some(res.0));
+    assert!(ranges
+        .windows(2)
+        .all(|w| w[0].end == w[1].start && w[0].start < w[0].end));
+    let parts: Vec<Rob> = ranges.iter().map(|r| plan.cells(r.clone())).collect();
+    let held: usize = parts.iter().map(|p| p.stats().entries).sum();
+    assert_eq!(held, whole.stats().entries, "seed {seed}: entries differ");
+    let mut rng = Rng::new(seed ^ 0x5EC7);
+    let (mut vw, mut vp) = (Vec::new(), Vec::new());
+    let mut c = QueryCounters::default();
+    for _ in 0..receivers {
+        let x = rand_point(&mut rng, 3.0);
+        let part = match plan.sector_of(x) {
+            Some(s) => ranges
+                .iter()
+                .position(|r| r.contains(&s))
+                .expect("a range holds s"),
+            None => 0,
+        };
+        whole.visible(x, &mut vw, &mut c);
+        parts[part].visible(x, &mut vp, &mut c);
+        assert_eq!(
+            vw, vp,
+            "seed {seed} res {res:?} budget {max_entries}: range {:?} at {x}",
+            ranges[part]
+        );
+    }
+}
+
+#[test]
+fn sector_ranges_equal_the_whole_buffer() {
+    for (seed, res, budget) in [
+        (1, (1, 1), 0),
+        (2, (7, 3), 0),
+        (3, (90, 10), 50),
+        (4, (360, 25), 1000),
+        (5, (4096, 1024), 20_000),
+    ] {
+        check_ranges(seed, 200, 0.4, 1500, res, budget);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    #[test]
+    fn prop_sector_ranges_equal_the_whole_buffer(seed in any::<u64>(), n in 1usize..120,
+                                                 size in 0.05f64..1.5, sectors in 1u32..800,
+                                                 bands in 1u32..80, budget in 0usize..3000) {
+        check_ranges(seed, n, size, 300, (sectors, bands), budget);
     }
 }

@@ -148,9 +148,9 @@ pub struct Rob {
     /// five formulas run over contiguous f32 lanes.
     cells: CellArrays,
     /// Shared by every sector range of one plan.
-    pieces: Arc<[Piece]>,
+    pieces: Arc<Vec<Piece>>,
     /// Heights where the axis line meets an occluder, for receivers on the axis.
-    axis_hits: Arc<[f64]>,
+    axis_hits: Arc<Vec<f64>>,
     stats: BuildStats,
 }
 
@@ -171,8 +171,8 @@ pub struct SpanPlan {
     counts: Vec<u32>,
     /// The receiver filter: per cell, the largest r of the receivers that read it.
     r_max: Option<Vec<f64>>,
-    pieces: Arc<[Piece]>,
-    axis_hits: Arc<[f64]>,
+    pieces: Arc<Vec<Piece>>,
+    axis_hits: Arc<Vec<f64>>,
     /// What the plan took (entries, cells and bytes are those of the whole buffer).
     stats: BuildStats,
 }
@@ -417,6 +417,9 @@ impl SpanPlan {
                         });
                     }
                 }
+                // Exact sizes: every part is alive while they are concatenated below.
+                part.pieces.shrink_to_fit();
+                part.spans.shrink_to_fit();
                 part
             })
             .collect();
@@ -470,7 +473,7 @@ impl SpanPlan {
             });
         let entries: u64 = counts.iter().map(|&c| c as u64).sum();
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
-        let pieces: Arc<[Piece]> = pieces.into();
+        let pieces = Arc::new(pieces);
         let stats = BuildStats {
             triangles: occ.len(),
             culled,
@@ -492,7 +495,7 @@ impl SpanPlan {
             counts,
             r_max,
             pieces,
-            axis_hits: axis_hits.into(),
+            axis_hits: Arc::new(axis_hits),
             stats,
         };
         plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
@@ -656,7 +659,7 @@ impl SpanPlan {
         drop(arrays);
 
         let mut rob = Rob {
-            frame: self.frame.clone(),
+            frame: self.frame,
             n,
             m,
             sectors,
@@ -725,8 +728,8 @@ impl Rob {
     fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(u32) -> bool) {
         // A point of a sector this range does not hold has no cell here (the caller
         // queries only points of the range, see `SpanPlan::sector_of`).
-        let Some(cell) =
-            (cell_index(cyl.theta, cyl.phi, self.n, self.m) as usize).checked_sub(self.first_cell())
+        let Some(cell) = (cell_index(cyl.theta, cyl.phi, self.n, self.m) as usize)
+            .checked_sub(self.first_cell())
         else {
             return;
         };

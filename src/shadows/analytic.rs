@@ -10,7 +10,7 @@ use super::{Accel, AccelOptions, Receiver, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
 use crate::rob::{
-    BuildStats, Brute, Occluders, QueryCounters, Rob, SpanPlan, VisibleSet, ENTRY_BYTES,
+    Brute, BuildStats, Occluders, QueryCounters, Rob, SpanPlan, VisibleSet, ENTRY_BYTES,
 };
 use crate::scene::{Mesh, Scene};
 use glam::DVec3;
@@ -167,10 +167,10 @@ impl<'a> AnalyticLights<'a> {
 
 /// The most bytes of cells a light's ray-oriented buffer lays out at once in
 /// `shade_streamed`: a buffer with more is laid out and queried a range of sectors at a
-/// time. 32 MiB keeps an analytic render's peak memory near a sampled one's on scenes of
-/// 10^5 triangles, where a whole buffer holds 100 to 150 MiB; the ranges cost one extra
+/// time. 16 MiB keeps an analytic render's peak memory near a sampled one's on scenes of
+/// 10^5 triangles, where a whole buffer holds 30 to 150 MiB; the ranges cost one extra
 /// frame mapping per receiver and light, and nothing in the result.
-pub const CELL_BUDGET_BYTES: usize = 32 << 20;
+pub const CELL_BUDGET_BYTES: usize = 16 << 20;
 
 /// Analytic shadows of `receivers` in memory that does not grow with the number of
 /// lights: one light at a time, its occluders gathered (`occluders_for`), its clipper
@@ -189,7 +189,14 @@ pub fn shade_streamed(
     opts: &AccelOptions,
     keep_intervals: bool,
 ) -> Result<ShadowResult, ResolutionError> {
-    shade_streamed_within(scene, receivers, accel, opts, keep_intervals, CELL_BUDGET_BYTES)
+    shade_streamed_within(
+        scene,
+        receivers,
+        accel,
+        opts,
+        keep_intervals,
+        CELL_BUDGET_BYTES,
+    )
 }
 
 /// `shade_streamed` with at most `cell_budget_bytes` of buffer cells laid out at once
@@ -213,7 +220,6 @@ pub fn shade_streamed_within(
     let mut counters = QueryCounters::default();
     // The receivers' points, gathered once, when the first buffer filters to them.
     let points: std::sync::OnceLock<Vec<DVec3>> = std::sync::OnceLock::new();
-    let all: Vec<u32> = (0..nr as u32).collect();
 
     for (li, light) in lights.iter().enumerate() {
         let t = Instant::now();
@@ -222,23 +228,29 @@ pub fn shade_streamed_within(
         // The clipper of this light, or one clipper per sector range with the receivers
         // that read it; None: nothing can shadow any receiver.
         let mut stats: Option<BuildStats> = None;
-        let mut query = |clipper: Option<&dyn VisibleSet>, who: &[u32], stats_s: &mut f64| {
-            let t = Instant::now();
-            let (col, c) = query_column(light, &geom, clipper, receivers, who, keep_intervals);
-            counters += c;
-            for (&ri, (e, f, iv)) in who.iter().zip(col) {
-                let k = ri as usize * nl + li;
-                irradiance[k] = e;
-                fraction[k] = f;
-                if let (Some(ivs), Some(iv)) = (intervals.as_mut(), iv) {
-                    ivs[k] = iv;
-                }
-            }
-            *stats_s += t.elapsed().as_secs_f64();
-        };
+        // Queries light li at the receivers `who` (None: all of them) and writes its column.
+        let mut query =
+            |clipper: Option<&dyn VisibleSet>, who: Option<&[u32]>, stats_s: &mut f64| {
+                let t = Instant::now();
+                counters += query_column(
+                    light,
+                    &geom,
+                    clipper,
+                    receivers,
+                    who,
+                    Column {
+                        li,
+                        nl,
+                        irradiance: &mut irradiance,
+                        fraction: &mut fraction,
+                        intervals: intervals.as_deref_mut(),
+                    },
+                );
+                *stats_s += t.elapsed().as_secs_f64();
+            };
         if occ.is_empty() {
             build_s += t.elapsed().as_secs_f64();
-            query(None, &all, &mut query_s);
+            query(None, None, &mut query_s);
             builds.push(None);
             continue;
         }
@@ -250,7 +262,7 @@ pub fn shade_streamed_within(
                 drop(occ);
                 if plan.is_empty() {
                     build_s += t.elapsed().as_secs_f64();
-                    query(None, &all, &mut query_s);
+                    query(None, None, &mut query_s);
                     builds.push(None);
                     continue;
                 }
@@ -283,7 +295,7 @@ pub fn shade_streamed_within(
                     let rob = plan.cells(range.clone());
                     plan_build += t.elapsed().as_secs_f64();
                     held = held.max(rob.stats().bytes);
-                    let who = if ranges.len() == 1 { &all } else { who };
+                    let who = (ranges.len() > 1).then_some(who.as_slice());
                     query(Some(&rob), who, &mut query_s);
                 }
                 let mut b = plan.stats().clone();
@@ -299,9 +311,9 @@ pub fn shade_streamed_within(
                 match &clipper {
                     Some(c) => {
                         stats = Some(c.build_stats());
-                        query(Some(c.as_ref()), &all, &mut query_s);
+                        query(Some(c.as_ref()), None, &mut query_s);
                     }
-                    None => query(None, &all, &mut query_s),
+                    None => query(None, None, &mut query_s),
                 }
             }
         }
@@ -322,49 +334,106 @@ pub fn shade_streamed_within(
     })
 }
 
-/// One light's result at the receivers `who` (indices into `receivers`), in that order:
-/// E, the visible fraction and (with `keep`) the visible intervals; with no clipper the
-/// light is unoccluded. In parallel over fixed chunks, so that it does not depend on the
-/// thread count.
+/// Where one light's results go: entry `ri * nl + li` of the receiver-major arrays.
+struct Column<'c> {
+    li: usize,
+    nl: usize,
+    irradiance: &'c mut [f64],
+    fraction: &'c mut [f64],
+    intervals: Option<&'c mut [Vec<[f64; 2]>]>,
+}
+
+/// One light's E, visible fraction and (where kept) visible intervals at the receivers
+/// `who` (indices into `receivers`; None: all), written into `col`; with no clipper the
+/// light is unoccluded. In parallel over fixed chunks of receivers, each computed alone,
+/// so that nothing depends on the thread count.
 fn query_column(
     light: &LinearLight,
     geom: &LightGeometry,
     clipper: Option<&dyn VisibleSet>,
     receivers: &[Receiver],
-    who: &[u32],
-    keep: bool,
-) -> (Vec<(f64, f64, Option<Vec<[f64; 2]>>)>, QueryCounters) {
-    let parts: Vec<(Vec<(f64, f64, Option<Vec<[f64; 2]>>)>, QueryCounters)> = who
-        .par_chunks(CHUNK)
-        .map_init(Vec::new, |scratch, ch| {
-            let mut c = QueryCounters::default();
-            let out = ch
-                .iter()
-                .map(|&ri| {
-                    let r = &receivers[ri as usize];
-                    match clipper {
-                        Some(v) => v.visible(r.x, scratch, &mut c),
-                        None => {
-                            scratch.clear();
-                            scratch.push([0.0, 1.0]);
+    who: Option<&[u32]>,
+    col: Column,
+) -> QueryCounters {
+    let one = |r: &Receiver, scratch: &mut Vec<[f64; 2]>, c: &mut QueryCounters| -> (f64, f64) {
+        match clipper {
+            Some(v) => v.visible(r.x, scratch, c),
+            None => {
+                scratch.clear();
+                scratch.push([0.0, 1.0]);
+            }
+        }
+        let k = Kernel::with_geometry(geom, r.x, r.n);
+        let e = light.intensity * k.integral_over(scratch);
+        (e, scratch.iter().map(|iv| iv[1] - iv[0]).sum())
+    };
+    let (li, nl) = (col.li, col.nl.max(1));
+    let keep = col.intervals.is_some();
+    let add = |mut a: QueryCounters, b: QueryCounters| {
+        a += b;
+        a
+    };
+    match who {
+        // Every receiver: written in place, receiver-major rows of nl.
+        None => {
+            let mut ivs: Vec<Option<&mut [Vec<[f64; 2]>]>> = match col.intervals {
+                Some(v) => v.chunks_mut(CHUNK * nl).map(Some).collect(),
+                None => (0..receivers.len().div_ceil(CHUNK)).map(|_| None).collect(),
+            };
+            receivers
+                .par_chunks(CHUNK)
+                .zip(col.irradiance.par_chunks_mut(CHUNK * nl))
+                .zip(col.fraction.par_chunks_mut(CHUNK * nl))
+                .zip(ivs.par_iter_mut())
+                .map_init(Vec::new, |scratch, (((rs, e), f), iv)| {
+                    let mut c = QueryCounters::default();
+                    for (i, r) in rs.iter().enumerate() {
+                        (e[i * nl + li], f[i * nl + li]) = one(r, scratch, &mut c);
+                        if let Some(iv) = iv.as_deref_mut() {
+                            iv[i * nl + li] = scratch.clone();
                         }
                     }
-                    let k = Kernel::with_geometry(geom, r.x, r.n);
-                    let e = light.intensity * k.integral_over(scratch);
-                    let f = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
-                    (e, f, keep.then(|| scratch.clone()))
+                    c
+                })
+                .reduce(QueryCounters::default, add)
+        }
+        // A subset: computed per chunk in parallel, then written in order.
+        Some(who) => {
+            type Part = (Vec<(f64, f64)>, Vec<Vec<[f64; 2]>>, QueryCounters);
+            let parts: Vec<Part> = who
+                .par_chunks(CHUNK)
+                .map_init(Vec::new, |scratch, ch| {
+                    let mut c = QueryCounters::default();
+                    let mut kept = Vec::new();
+                    let v = ch
+                        .iter()
+                        .map(|&ri| {
+                            let ef = one(&receivers[ri as usize], scratch, &mut c);
+                            if keep {
+                                kept.push(scratch.clone());
+                            }
+                            ef
+                        })
+                        .collect();
+                    (v, kept, c)
                 })
                 .collect();
-            (out, c)
-        })
-        .collect();
-    let mut c = QueryCounters::default();
-    let mut out = Vec::with_capacity(who.len());
-    for (p, pc) in parts {
-        out.extend(p);
-        c += pc;
+            let mut ivs = col.intervals;
+            let mut c = QueryCounters::default();
+            for (ch, (v, kept, pc)) in who.chunks(CHUNK).zip(parts) {
+                c += pc;
+                let mut kept = kept.into_iter();
+                for (&ri, (e, f)) in ch.iter().zip(v) {
+                    let k = ri as usize * nl + li;
+                    (col.irradiance[k], col.fraction[k]) = (e, f);
+                    if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
+                        ivs[k] = iv;
+                    }
+                }
+            }
+            c
+        }
     }
-    (out, c)
 }
 
 /// The clipper of one light over `occ` (None for no occluder, or a buffer that holds
