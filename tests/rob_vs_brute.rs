@@ -67,6 +67,7 @@ fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32
     let (mut vb, mut vr) = (Vec::new(), Vec::new());
     let mut c = QueryCounters::default();
     let mut partial = 0;
+    let mut hints = vec![Vec::new(); robs.len()];
     for &x in &xs {
         brute.visible(x, &mut vb, &mut c);
         let m: f64 = vb.iter().map(|iv| iv[1] - iv[0]).sum();
@@ -85,7 +86,17 @@ fn check(seed: u64, n_tris: usize, size: f64, receivers: usize, res: &[(u32, u32
             last.as_ref(),
             "seed {seed}: receiver-only build differs at {x}"
         );
-        for (rob, r) in robs.iter().zip(res) {
+        for ((rob, r), hint) in robs.iter().zip(res).zip(hints.iter_mut()) {
+            // With the hint of the previous receiver (an unrelated point: the hint's pieces
+            // are clipped exactly whatever they are) ...
+            rob.visible_coherent(x, &mut vr, &mut c, hint);
+            let d = sym_diff(&vb, &vr);
+            let g = endpoint_gap(&vb, &vr, 1e-9);
+            assert!(
+                d <= 1e-9 && g <= 1e-9,
+                "seed {seed} res {r:?} x {x}: brute {vb:?} coherent rob {vr:?} (sym diff {d:e}, gap {g:e})"
+            );
+            // ... and without.
             rob.visible(x, &mut vr, &mut c);
             let d = sym_diff(&vb, &vr);
             let g = endpoint_gap(&vb, &vr, 1e-9);
@@ -115,6 +126,51 @@ fn buffer_equals_brute_force_across_resolutions() {
     let res = [(1, 1), (2, 1), (7, 3), (90, 10), (720, 50), (4096, 1024)];
     for seed in 0..4 {
         assert_penumbrae(check(seed, 60, 0.6, 2000, &res), 2000);
+    }
+}
+
+/// Neighbouring receivers (a fine grid on a plane under the occluders) with the hint
+/// carried along each row: deep-umbra receivers are answered by the hint alone, and every
+/// answer equals brute force.
+#[test]
+fn coherent_runs_equal_brute_force() {
+    for seed in 0..3 {
+        let (light, occ) = scene(seed, 400, 0.5);
+        let brute = Brute::new(&light, &occ);
+        let rob = Rob::build(
+            &light,
+            &occ,
+            &RobOptions {
+                sectors: 360,
+                bands: 25,
+                ..Default::default()
+            },
+        );
+        let (mut vb, mut vr) = (Vec::new(), Vec::new());
+        let mut c = QueryCounters::default();
+        let (mut umbra, mut partial) = (0, 0);
+        for row in 0..40 {
+            let mut hint = Vec::new();
+            for col in 0..40 {
+                let x = DVec3::new(-3.0 + 0.15 * col as f64, -3.0 + 0.15 * row as f64, -2.8);
+                brute.visible(x, &mut vb, &mut c);
+                rob.visible_coherent(x, &mut vr, &mut c, &mut hint);
+                let m: f64 = vb.iter().map(|iv| iv[1] - iv[0]).sum();
+                umbra += (m == 0.0) as usize;
+                partial += (m > 0.0 && m < 1.0) as usize;
+                let d = sym_diff(&vb, &vr);
+                let g = endpoint_gap(&vb, &vr, 1e-9);
+                assert!(
+                    d <= 1e-9 && g <= 1e-9,
+                    "seed {seed} x {x}: brute {vb:?} rob {vr:?}"
+                );
+            }
+        }
+        // Both kinds of receiver occur, or the test proves little.
+        assert!(
+            umbra > 50 && partial > 50,
+            "seed {seed}: umbra {umbra}, penumbra {partial}"
+        );
     }
 }
 

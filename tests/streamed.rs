@@ -19,15 +19,23 @@ fn all_at_once(s: &common::Setup, accel: Accel, opts: &AccelOptions) -> ShadowRe
         .shade(&s.receivers, true)
 }
 
-fn assert_same(a: &ShadowResult, b: &ShadowResult, what: &str) {
-    // Bit for bit: each receiver's query reads the same entries in the same order.
+/// Bit for bit on these scenes: each receiver's query reads the same entries, and the
+/// coherence hints (which carry over between neighbouring receivers, so differ when
+/// receivers are grouped by sector range) change only the order in which the same hidden
+/// intervals are removed. The work counters are equal only when the receivers run in the
+/// same order (`same_runs`).
+fn assert_same(a: &ShadowResult, b: &ShadowResult, same_runs: bool, what: &str) {
     assert_eq!(a.irradiance, b.irradiance, "{what}: irradiance");
     assert_eq!(
         a.visible_fraction, b.visible_fraction,
         "{what}: visible fraction"
     );
     assert_eq!(a.intervals, b.intervals, "{what}: intervals");
-    assert_eq!(a.stats.counters, b.stats.counters, "{what}: counters");
+    let (ca, cb) = (&a.stats.counters, &b.stats.counters);
+    assert_eq!(ca.receivers, cb.receivers, "{what}: receivers");
+    if same_runs {
+        assert_eq!(ca, cb, "{what}: counters");
+    }
 }
 
 #[test]
@@ -47,8 +55,9 @@ fn streamed_equals_all_lights_at_once() {
         for budget in [0, 4096, 1 << 20, usize::MAX] {
             let st = shade_streamed_within(&s.scene, &s.receivers, Accel::Rob, &opts, true, budget)
                 .unwrap();
-            assert_same(&whole, &st, &format!("{name} budget {budget}"));
             let groups: Vec<usize> = st.stats.builds.iter().flatten().map(|b| b.groups).collect();
+            let one_range = groups.iter().all(|&g| g == 1);
+            assert_same(&whole, &st, one_range, &format!("{name} budget {budget}"));
             if budget == 0 {
                 assert!(
                     groups.iter().all(|&g| g > 1),
@@ -60,7 +69,7 @@ fn streamed_equals_all_lights_at_once() {
         for accel in [Accel::LightBuffer, Accel::Brute] {
             let a = all_at_once(&s, accel, &opts);
             let b = shade_streamed_within(&s.scene, &s.receivers, accel, &opts, true, 0).unwrap();
-            assert_same(&a, &b, &format!("{name} {accel:?}"));
+            assert_same(&a, &b, true, &format!("{name} {accel:?}"));
         }
     }
 }

@@ -717,6 +717,81 @@ impl Rob {
         visible_in_frame(self, p, out, counters);
         to_light_parameter(out);
     }
+
+    /// `visible` for the next of a run of neighbouring receivers (adjacent pixels):
+    /// `hint` holds the pieces that hid part of the light from the previous receiver of
+    /// the run (empty at its start), and is replaced by this receiver's. Those pieces are
+    /// clipped first: where they hide the whole light again (a receiver deep in umbra),
+    /// the walk of the cell is skipped.
+    ///
+    /// Exact: clipping a piece is exact whatever the piece (`clip_piece` tests the light
+    /// plane against its bounding edges, and `LightPlane::hidden` clips to the receiver's
+    /// light triangle), so a hinted piece hides only what it really hides; and when the
+    /// hint does not hide everything, the whole walk follows, as in `visible`. The visible
+    /// set is then the light less the same union of hidden intervals, removed in another
+    /// order: equal up to the sliver threshold's rounding (the tests hold it to brute
+    /// force at 1e-9, as `visible`). The counters count the hinted clips as passed.
+    pub fn visible_coherent(
+        &self,
+        x: DVec3,
+        out: &mut Vec<[f64; 2]>,
+        counters: &mut QueryCounters,
+        hint: &mut Vec<u32>,
+    ) {
+        let p = self.frame.to_frame(x);
+        let Some(lp) = LightPlane::of(p) else {
+            hint.clear();
+            visible_in_frame(self, p, out, counters);
+            to_light_parameter(out);
+            return;
+        };
+        counters.receivers += 1;
+        out.clear();
+        out.push([-1.0, 1.0]);
+        let sliver = lp.sliver();
+        // The hint's pieces that hide something here become the next hint; the rest go.
+        let mut kept = 0;
+        for k in 0..hint.len() {
+            let piece = hint[k];
+            counters.passed += 1;
+            if let Some([lo, hi]) = clip_piece(&lp, &self.pieces[piece as usize]) {
+                counters.clipped += 1;
+                if subtract_within(out, lo, hi, sliver) > 0.0 {
+                    counters.hid += 1;
+                    hint[kept] = piece;
+                    kept += 1;
+                    if out.is_empty() {
+                        hint.truncate(kept);
+                        to_light_parameter(out);
+                        return;
+                    }
+                }
+            }
+        }
+        hint.truncate(kept);
+        let hinted = kept;
+        let cyl = Cyl::with_r(p, lp.r_p);
+        let mut tested = 0u64;
+        self.for_each_candidate(&cyl, &mut tested, |piece| {
+            // Already removed: clipping it again would remove nothing.
+            if hint[..hinted].contains(&piece) {
+                return true;
+            }
+            counters.passed += 1;
+            let pc = &self.pieces[piece as usize];
+            if let Some([lo, hi]) = clip_piece(&lp, pc) {
+                counters.clipped += 1;
+                if subtract_within(out, lo, hi, sliver) > 0.0 {
+                    counters.hid += 1;
+                    hint.push(piece);
+                    return !out.is_empty();
+                }
+            }
+            true
+        });
+        counters.tested += tested;
+        to_light_parameter(out);
+    }
 }
 
 impl Rob {

@@ -27,6 +27,21 @@ pub trait VisibleSet: Sync {
     /// point `x`, written into `out` (cleared first; sorted, disjoint).
     fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters);
 
+    /// `visible` for a run of neighbouring receivers: `hint` carries what the previous
+    /// query of the run learnt (cleared at the start of a run). The visible set is the
+    /// same as `visible`'s up to the order in which the hidden intervals are removed, so
+    /// to rounding (see `Rob::visible_coherent`); a structure without such a hint
+    /// answers as `visible`.
+    fn visible_coherent(
+        &self,
+        x: DVec3,
+        out: &mut Vec<[f64; 2]>,
+        counters: &mut QueryCounters,
+        _hint: &mut Vec<u32>,
+    ) {
+        self.visible(x, out, counters)
+    }
+
     /// What building the structure took.
     fn build_stats(&self) -> BuildStats;
 
@@ -44,6 +59,15 @@ pub trait VisibleSet: Sync {
 impl VisibleSet for Rob {
     fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
         Rob::visible(self, x, out, counters)
+    }
+    fn visible_coherent(
+        &self,
+        x: DVec3,
+        out: &mut Vec<[f64; 2]>,
+        counters: &mut QueryCounters,
+        hint: &mut Vec<u32>,
+    ) {
+        Rob::visible_coherent(self, x, out, counters, hint)
     }
     fn build_stats(&self) -> BuildStats {
         self.stats().clone()

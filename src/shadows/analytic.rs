@@ -107,7 +107,27 @@ impl<'a> AnalyticLights<'a> {
         }
     }
 
-    /// E(x) and the visible fraction for every receiver and light.
+    /// `visible` for the next of a run of neighbouring receivers, with light `li`'s
+    /// coherence hint (see `VisibleSet::visible_coherent`).
+    pub fn visible_coherent(
+        &self,
+        li: usize,
+        x: glam::DVec3,
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+        hint: &mut Vec<u32>,
+    ) {
+        match &self.clippers[li] {
+            Some(v) => v.visible_coherent(x, out, c, hint),
+            None => {
+                out.clear();
+                out.push([0.0, 1.0]);
+            }
+        }
+    }
+
+    /// E(x) and the visible fraction for every receiver and light, each light's queries
+    /// in runs of neighbouring receivers (`visible_coherent`).
     pub fn shade(&self, receivers: &[Receiver], keep_intervals: bool) -> ShadowResult {
         let nl = self.lights.len();
         let t = Instant::now();
@@ -127,9 +147,12 @@ impl<'a> AnalyticLights<'a> {
                 .zip(iv_chunks.par_iter_mut())
                 .map_init(Vec::new, |scratch, (((rs, e), f), ivs)| {
                     let mut c = QueryCounters::default();
+                    // A coherence hint per light, a run per chunk (the chunks are fixed,
+                    // so nothing depends on the thread count).
+                    let mut hints = vec![Vec::new(); nl];
                     for (i, r) in rs.iter().enumerate() {
                         for (li, (light, geom)) in self.lights.iter().zip(&geoms).enumerate() {
-                            self.visible(li, r.x, scratch, &mut c);
+                            self.visible_coherent(li, r.x, scratch, &mut c, &mut hints[li]);
                             let k = Kernel::with_geometry(geom, r.x, r.n);
                             e[i * nl + li] = light.intensity * k.integral_over(scratch);
                             f[i * nl + li] = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
@@ -334,6 +357,9 @@ pub fn shade_streamed_within(
     })
 }
 
+/// A query's visible intervals and its coherence hint (`VisibleSet::visible_coherent`).
+type Scratch = (Vec<[f64; 2]>, Vec<u32>);
+
 /// Where one light's results go: entry `ri * nl + li` of the receiver-major arrays.
 struct Column<'c> {
     li: usize,
@@ -355,9 +381,9 @@ fn query_column(
     who: Option<&[u32]>,
     col: Column,
 ) -> QueryCounters {
-    let one = |r: &Receiver, scratch: &mut Vec<[f64; 2]>, c: &mut QueryCounters| -> (f64, f64) {
+    let one = |r: &Receiver, (scratch, hint): &mut Scratch, c: &mut QueryCounters| -> (f64, f64) {
         match clipper {
-            Some(v) => v.visible(r.x, scratch, c),
+            Some(v) => v.visible_coherent(r.x, scratch, c, hint),
             None => {
                 scratch.clear();
                 scratch.push([0.0, 1.0]);
@@ -367,6 +393,7 @@ fn query_column(
         let e = light.intensity * k.integral_over(scratch);
         (e, scratch.iter().map(|iv| iv[1] - iv[0]).sum())
     };
+    let fresh = || (Vec::new(), Vec::new());
     let (li, nl) = (col.li, col.nl.max(1));
     let keep = col.intervals.is_some();
     let add = |mut a: QueryCounters, b: QueryCounters| {
@@ -385,12 +412,15 @@ fn query_column(
                 .zip(col.irradiance.par_chunks_mut(CHUNK * nl))
                 .zip(col.fraction.par_chunks_mut(CHUNK * nl))
                 .zip(ivs.par_iter_mut())
-                .map_init(Vec::new, |scratch, (((rs, e), f), iv)| {
+                .map_init(fresh, |scratch, (((rs, e), f), iv)| {
                     let mut c = QueryCounters::default();
+                    // A run per chunk: the chunks are fixed, so nothing depends on the
+                    // thread count.
+                    scratch.1.clear();
                     for (i, r) in rs.iter().enumerate() {
                         (e[i * nl + li], f[i * nl + li]) = one(r, scratch, &mut c);
                         if let Some(iv) = iv.as_deref_mut() {
-                            iv[i * nl + li] = scratch.clone();
+                            iv[i * nl + li] = scratch.0.clone();
                         }
                     }
                     c
@@ -402,15 +432,16 @@ fn query_column(
             type Part = (Vec<(f64, f64)>, Vec<Vec<[f64; 2]>>, QueryCounters);
             let parts: Vec<Part> = who
                 .par_chunks(CHUNK)
-                .map_init(Vec::new, |scratch, ch| {
+                .map_init(fresh, |scratch, ch| {
                     let mut c = QueryCounters::default();
                     let mut kept = Vec::new();
+                    scratch.1.clear();
                     let v = ch
                         .iter()
                         .map(|&ri| {
                             let ef = one(&receivers[ri as usize], scratch, &mut c);
                             if keep {
-                                kept.push(scratch.clone());
+                                kept.push(scratch.0.clone());
                             }
                             ef
                         })
