@@ -148,7 +148,7 @@ pub struct Rob {
     /// five formulas run over contiguous f32 lanes.
     cells: CellArrays,
     /// Shared by every sector range of one plan.
-    pieces: Arc<Vec<Piece>>,
+    pieces: Arc<PieceStore>,
     /// Heights where the axis line meets an occluder, for receivers on the axis.
     axis_hits: Arc<Vec<f64>>,
     stats: BuildStats,
@@ -171,7 +171,7 @@ pub struct SpanPlan {
     counts: Vec<u32>,
     /// The receiver filter: per cell, the largest r of the receivers that read it.
     r_max: Option<Vec<f64>>,
-    pieces: Arc<Vec<Piece>>,
+    pieces: Arc<PieceStore>,
     axis_hits: Arc<Vec<f64>>,
     /// What the plan took (entries, cells and bytes are those of the whole buffer).
     stats: BuildStats,
@@ -216,6 +216,63 @@ struct Span {
     sector: u32,
     bands: [u32; 2],
     entry: Entry,
+}
+
+/// The pieces of a plan, kept in the vectors the parallel scan made them in, one a chunk of
+/// triangles, rather than copied into one: a build's peak memory then holds each piece
+/// once. A piece's id is `chunk << shift | its index in the chunk`, with `shift` the bits
+/// of the largest chunk's count, so ids increase in scan order exactly as the indices of
+/// one concatenated list would, and sorting by id orders pieces the same way.
+#[derive(Debug, Default)]
+pub(crate) struct PieceStore {
+    parts: Vec<Vec<Piece>>,
+    shift: u32,
+    len: usize,
+}
+
+impl PieceStore {
+    /// A store for `chunks` chunks of at most `largest` pieces each. Ids are u32: the
+    /// chunks' bits and the pieces' bits must fit in 32, which holds up to 2^32 pieces in
+    /// all (a scan of 512-triangle chunks would need some 10^8 triangles to exceed it, far
+    /// beyond memory); past that, ids would wrap, so the build is refused before that.
+    fn with_shift(chunks: usize, largest: usize) -> PieceStore {
+        let shift = usize::BITS - largest.leading_zeros();
+        assert!(
+            ((chunks as u64) << shift) <= 1u64 << 32,
+            "{chunks} chunks of up to {largest} pieces exceed 32-bit piece ids"
+        );
+        PieceStore {
+            parts: Vec::with_capacity(chunks),
+            shift,
+            len: 0,
+        }
+    }
+
+    /// The id of the first piece of chunk `ci`.
+    fn base(&self, ci: usize) -> u32 {
+        ((ci as u64) << self.shift) as u32
+    }
+
+    fn push(&mut self, part: Vec<Piece>) {
+        self.len += part.len();
+        self.parts.push(part);
+    }
+
+    /// The piece with id `id`.
+    #[inline]
+    fn get(&self, id: u32) -> &Piece {
+        let id = id as u64;
+        &self.parts[(id >> self.shift) as usize][(id & ((1u64 << self.shift) - 1)) as usize]
+    }
+
+    /// Number of pieces.
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn bytes(&self) -> usize {
+        self.len * std::mem::size_of::<Piece>() + self.parts.len() * 24
+    }
 }
 
 /// `Rob::build_for` filters the buffer to its receivers only when there are at most this
@@ -293,12 +350,35 @@ impl SpanPlan {
         opts: &RobOptions,
         filter: Option<&[DVec3]>,
     ) -> SpanPlan {
+        Self::with_occluders(light, std::borrow::Cow::Borrowed(occ), opts, filter)
+    }
+
+    /// `new` over occluders it may free once they are mapped into the light's frame, before
+    /// the scan (a build's peak memory then holds the triangles once).
+    pub fn new_owned(
+        light: &LinearLight,
+        occ: Occluders,
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
+        Self::with_occluders(light, std::borrow::Cow::Owned(occ), opts, filter)
+    }
+
+    fn with_occluders(
+        light: &LinearLight,
+        occ: std::borrow::Cow<'_, Occluders>,
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
         let start = Instant::now();
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
         let cells = (n * m) as usize;
         let frame = LightFrame::new(light);
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
-        let (tris, _src, culled) = occ.in_frame(&frame, light, cull.as_deref());
+        let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
+        let triangles = occ.len();
+        drop(cull);
+        drop(occ);
 
         // Per cell, the largest r of the receivers that read it (0: none reads it), and the
         // sectors that hold a receiver. A query walks only entries with r_min < r_P, so an
@@ -424,22 +504,27 @@ impl SpanPlan {
             })
             .collect();
 
-        // Concatenate in chunk order, renumbering pieces.
-        let mut pieces = Vec::with_capacity(parts.iter().map(|p| p.pieces.len()).sum());
+        // The pieces stay in their chunks' vectors (see PieceStore); the spans are gathered
+        // with their pieces' ids.
+        let mut store = PieceStore::with_shift(
+            parts.len(),
+            parts.iter().map(|p| p.pieces.len()).max().unwrap_or(0),
+        );
         let mut spans = Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum());
         let mut axis_hits = Vec::new();
         let mut edge_on = 0;
-        for p in parts {
-            let base = pieces.len() as u32;
+        for (ci, p) in parts.into_iter().enumerate() {
+            let base = store.base(ci);
             spans.extend(p.spans.iter().map(|s| {
                 let mut s = *s;
-                s.entry.piece += base;
+                s.entry.piece |= base;
                 s
             }));
-            pieces.extend_from_slice(&p.pieces);
+            store.push(p.pieces);
             axis_hits.extend_from_slice(&p.axis);
             edge_on += p.edge_on;
         }
+        let pieces = store;
         // One sort of the spans by (sector, r_min, piece) orders every cell: the scatter
         // below keeps that order. Each piece has at most one span per sector, so the key is
         // unique and the order does not depend on the thread count.
@@ -475,7 +560,7 @@ impl SpanPlan {
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
         let pieces = Arc::new(pieces);
         let stats = BuildStats {
-            triangles: occ.len(),
+            triangles,
             culled,
             edge_on,
             pieces: pieces.len(),
@@ -509,7 +594,7 @@ impl SpanPlan {
             + self.sector_start.len() * 8
             + self.counts.len() * 4
             + self.r_max.as_ref().map_or(0, |r| r.len() * 8)
-            + self.pieces.len() * std::mem::size_of::<Piece>()
+            + self.pieces.bytes()
             + self.axis_hits.len() * 8
     }
 
@@ -754,7 +839,7 @@ impl Rob {
         for k in 0..hint.len() {
             let piece = hint[k];
             counters.passed += 1;
-            if let Some([lo, hi]) = clip_piece(&lp, &self.pieces[piece as usize]) {
+            if let Some([lo, hi]) = clip_piece(&lp, self.pieces.get(piece)) {
                 counters.clipped += 1;
                 if subtract_within(out, lo, hi, sliver) > 0.0 {
                     counters.hid += 1;
@@ -778,7 +863,7 @@ impl Rob {
                 return true;
             }
             counters.passed += 1;
-            let pc = &self.pieces[piece as usize];
+            let pc = self.pieces.get(piece);
             if let Some([lo, hi]) = clip_piece(&lp, pc) {
                 counters.clipped += 1;
                 if subtract_within(out, lo, hi, sliver) > 0.0 {
@@ -960,7 +1045,7 @@ fn visible_in_frame(rob: &Rob, p: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryC
     let mut tested = 0u64;
     rob.for_each_candidate(&cyl, &mut tested, |piece| {
         c.passed += 1;
-        let pc = &rob.pieces[piece as usize];
+        let pc = rob.pieces.get(piece);
         if let Some([lo, hi]) = clip_piece(&lp, pc) {
             c.clipped += 1;
             if subtract_within(out, lo, hi, lp.sliver()) > 0.0 {

@@ -190,10 +190,10 @@ impl<'a> AnalyticLights<'a> {
 
 /// The most bytes of cells a light's ray-oriented buffer lays out at once in
 /// `shade_streamed`: a buffer with more is laid out and queried a range of sectors at a
-/// time. 16 MiB keeps an analytic render's peak memory near a sampled one's on scenes of
+/// time. 8 MiB keeps an analytic render's peak memory within 1.5x a sampled one's on scenes of
 /// 10^5 triangles, where a whole buffer holds 30 to 150 MiB; the ranges cost one extra
 /// frame mapping per receiver and light, and nothing in the result.
-pub const CELL_BUDGET_BYTES: usize = 16 << 20;
+pub const CELL_BUDGET_BYTES: usize = 8 << 20;
 
 /// Analytic shadows of `receivers` in memory that does not grow with the number of
 /// lights: one light at a time, its occluders gathered (`occluders_for`), its clipper
@@ -281,8 +281,7 @@ pub fn shade_streamed_within(
             Accel::Rob => {
                 let filter = Rob::filters(&occ, nr)
                     .then(|| points.get_or_init(|| receivers.par_iter().map(|r| r.x).collect()));
-                let plan = SpanPlan::new(light, &occ, &opts.rob, filter.map(|v| v.as_slice()));
-                drop(occ);
+                let plan = SpanPlan::new_owned(light, occ, &opts.rob, filter.map(|v| v.as_slice()));
                 if plan.is_empty() {
                     build_s += t.elapsed().as_secs_f64();
                     query(None, None, &mut query_s);
