@@ -265,11 +265,6 @@ impl PieceStore {
         &self.parts[(id >> self.shift) as usize][(id & ((1u64 << self.shift) - 1)) as usize]
     }
 
-    /// Number of pieces.
-    fn len(&self) -> usize {
-        self.len
-    }
-
     fn bytes(&self) -> usize {
         self.len * std::mem::size_of::<Piece>() + self.parts.len() * 24
     }
@@ -437,6 +432,7 @@ impl SpanPlan {
         const CHUNK: usize = 512;
         struct Part {
             pieces: Vec<Piece>,
+            decomposed: usize,
             spans: Vec<Span>,
             axis: Vec<f64>,
             edge_on: usize,
@@ -447,6 +443,7 @@ impl SpanPlan {
             .map(|(ci, chunk)| {
                 let mut part = Part {
                     pieces: Vec::with_capacity(chunk.len() * 2),
+                    decomposed: 0,
                     spans: Vec::with_capacity(chunk.len() * 4),
                     axis: Vec::new(),
                     edge_on: 0,
@@ -497,7 +494,30 @@ impl SpanPlan {
                         });
                     }
                 }
-                // Exact sizes: every part is alive while they are concatenated below.
+                // Only the pieces some span refers to are kept (with a receiver filter most
+                // are not: a piece no receiver can read), renumbered in their scan order so
+                // that ids still sort as before and the cells' order is unchanged.
+                part.decomposed = part.pieces.len();
+                let mut new_id = vec![u32::MAX; part.pieces.len()];
+                for sp in &part.spans {
+                    new_id[sp.entry.piece as usize] = 0;
+                }
+                let mut kept = 0u32;
+                for id in new_id.iter_mut() {
+                    if *id == 0 {
+                        *id = kept;
+                        kept += 1;
+                    }
+                }
+                let mut k = 0;
+                part.pieces.retain(|_| {
+                    k += 1;
+                    new_id[k - 1] != u32::MAX
+                });
+                for sp in &mut part.spans {
+                    sp.entry.piece = new_id[sp.entry.piece as usize];
+                }
+                // Exact sizes: every part is alive while they are gathered below.
                 part.pieces.shrink_to_fit();
                 part.spans.shrink_to_fit();
                 part
@@ -513,7 +533,9 @@ impl SpanPlan {
         let mut spans = Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum());
         let mut axis_hits = Vec::new();
         let mut edge_on = 0;
+        let mut decomposed = 0;
         for (ci, p) in parts.into_iter().enumerate() {
+            decomposed += p.decomposed;
             let base = store.base(ci);
             spans.extend(p.spans.iter().map(|s| {
                 let mut s = *s;
@@ -563,7 +585,7 @@ impl SpanPlan {
             triangles,
             culled,
             edge_on,
-            pieces: pieces.len(),
+            pieces: decomposed,
             spans: spans.len(),
             entries: entries as usize,
             cells_filled,
