@@ -126,6 +126,13 @@ pub struct ProbeOptions {
     pub offset: Option<f64>,
 }
 
+/// `x` with a negative zero turned into +0 (IEEE: -0 + 0 = +0), so that the CSV never
+/// prints `-0` for a quantity that is zero (an unlit point, an interval's start).
+#[inline]
+pub fn no_neg_zero(x: f64) -> f64 {
+    x + 0.0
+}
+
 /// Runs the probe and returns the output CSV.
 pub fn probe(
     scene: &Scene,
@@ -175,9 +182,15 @@ pub fn probe(
                 let frac: f64 = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
                 let ivs: Vec<String> = scratch
                     .iter()
-                    .map(|iv| format!("{:.17e}:{:.17e}", iv[0], iv[1]))
+                    .map(|iv| format!("{:.17e}:{:.17e}", no_neg_zero(iv[0]), no_neg_zero(iv[1])))
                     .collect();
-                let _ = writeln!(csv, "{i},{li},{e:.17e},{frac:.17e},{}", ivs.join(";"));
+                let _ = writeln!(
+                    csv,
+                    "{i},{li},{:.17e},{:.17e},{}",
+                    no_neg_zero(e),
+                    no_neg_zero(frac),
+                    ivs.join(";")
+                );
             }
         }
     } else {
@@ -197,11 +210,27 @@ pub fn probe(
                 let _ = writeln!(
                     csv,
                     "{i},{li},{:.17e},{:.17e},",
-                    res.irradiance[i * nl + li],
-                    res.visible_fraction[i * nl + li]
+                    no_neg_zero(res.irradiance[i * nl + li]),
+                    no_neg_zero(res.visible_fraction[i * nl + li])
                 );
             }
         }
     }
     Ok(csv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_zero_prints_as_zero() {
+        assert_eq!(
+            format!("{:.17e}", no_neg_zero(-0.0)),
+            format!("{:.17e}", 0.0)
+        );
+        assert!(!format!("{:.17e}", no_neg_zero(-0.0)).starts_with('-'));
+        assert_eq!(no_neg_zero(-1.5), -1.5);
+        assert_eq!(no_neg_zero(2.0), 2.0);
+    }
 }

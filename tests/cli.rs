@@ -37,7 +37,7 @@ fn luminance(p: &Path) -> Vec<f32> {
 }
 
 /// The README's first command renders the teapot scene with the grid's shadow visible
-/// (sampled mode): compared with the unshadowed render, a good share of the pixels is
+/// (analytic shadows, the default): compared with the unshadowed render, a good share of the pixels is
 /// clearly darker.
 #[test]
 fn readme_render_shows_the_grid_shadow() {
@@ -74,6 +74,37 @@ fn readme_render_shows_the_grid_shadow() {
         "only {darker} of {} pixels in shadow",
         s.len()
     );
+}
+
+/// A scene without `[render] shadows` renders analytic shadows, and the summary names the
+/// method in words (not a Debug dump of its options).
+#[test]
+fn default_render_is_analytic_and_named_in_words() {
+    let d = out_dir("default-method");
+    let scene = d.join("s.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0, -3, 2]\nlook_at = [0, 0, 0]\nwidth = 16\nheight = 12\n\
+         [[light]]\na = [-1, 0, 2]\nb = [1, 0, 2]\n\
+         [[mesh]]\ngenerator = \"plane\"\nparams = { size = [4, 4] }\n\
+         [[mesh]]\ngenerator = \"box\"\nparams = { min = [-0.2, -0.2, 0.3], max = [0.2, 0.2, 0.6] }\n",
+    )
+    .unwrap();
+    let o = bin()
+        .args(["render"])
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("s.png"))
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("analytic shadows (exact visible intervals; ray-oriented buffer"),
+        "{err}"
+    );
+    assert!(!err.contains("Analytic {"), "{err}");
 }
 
 /// Same scene and flags give the same bytes whatever the thread count.

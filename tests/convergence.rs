@@ -234,6 +234,7 @@ fn random_scene(seed: u64, emission: Emission) -> Scene {
             indices,
             albedo: [0.8; 3],
             closed: false,
+            ..Default::default()
         }],
         render: RenderSettings::default(),
         origin: DVec3::ZERO,

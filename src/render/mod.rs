@@ -203,8 +203,11 @@ impl RenderReport {
         let mut s = String::new();
         let px = self.pixels.max(1) as f64;
         s += &format!(
-            "penumbra: {} pixels, {} receivers, {} threads, method {:?}\n",
-            self.pixels, self.receivers, self.threads, self.method
+            "penumbra: {} pixels, {} receivers, {} threads, {}\n",
+            self.pixels,
+            self.receivers,
+            self.threads,
+            self.method.describe()
         );
         s += &format!(
             "  scene load {:.3} s | embree build {:.3} s | primary {:.3} s | shadow build {:.3} s | shadows {:.3} s | shading {:.3} s | write {:.3} s\n",

@@ -147,11 +147,10 @@ pub fn trace(
                         ng = -ng;
                     }
                     let mut n = ng;
-                    if let Some(normals) = &mesh.normals {
-                        let [a, b, c] = mesh.indices[tri];
-                        let ns = (1.0 - u - v) * to_d(normals[a as usize])
-                            + u * to_d(normals[b as usize])
-                            + v * to_d(normals[c as usize]);
+                    // Per-corner normals, interpolated with Embree's hit barycentrics; the
+                    // geometric normal alone decides the receiver's side (the offset).
+                    if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
+                        let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
                         let ns = ns.normalize_or_zero();
                         // Interpolated normals are oriented like the geometry; follow the flip,
                         // and fall back to the geometric normal where they disagree with it.
@@ -170,7 +169,7 @@ pub fn trace(
                         },
                         point,
                         ng,
-                        albedo: mesh.albedo,
+                        albedo: mesh.albedo_at(tri, u, v),
                     });
                 }
             }

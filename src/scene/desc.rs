@@ -77,6 +77,9 @@ pub struct MeshDesc {
     pub transform: Option<TransformDesc>,
     /// Material override.
     pub material: Option<MaterialDesc>,
+    /// Crease angle in degrees for generated normals (meshes without normals), in
+    /// [0, 180]; 0 keeps the mesh flat. Default `load::DEFAULT_SMOOTH_ANGLE_DEG`.
+    pub smooth_angle_deg: Option<Spanned<f64>>,
 }
 
 /// `transform = { ... }`.
@@ -107,6 +110,10 @@ pub enum Scale {
 pub struct MaterialDesc {
     /// Diffuse albedo, linear RGB in [0, 1].
     pub albedo: Option<Spanned<[f64; 3]>>,
+    /// Specular colour ks, linear RGB in [0, 1].
+    pub specular: Option<Spanned<[f64; 3]>>,
+    /// Phong exponent, in [0, 10000].
+    pub shininess: Option<Spanned<f64>>,
 }
 
 /// `[render]`.

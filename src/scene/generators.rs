@@ -474,6 +474,7 @@ impl Builder {
             indices: self.idx,
             albedo: DEFAULT_ALBEDO,
             closed,
+            ..Default::default()
         };
         debug_assert!(
             mesh.triangle_count() > 50_000 || mesh.is_closed_manifold() == closed,

@@ -12,6 +12,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use glam::{DMat3, DVec3};
 use toml::Spanned;
@@ -19,7 +20,7 @@ use toml::Spanned;
 use super::desc::{CameraDesc, LightDesc, MeshDesc, RenderDesc, Scale, SceneDesc, TransformDesc};
 use super::generators::{self, GeneratorError};
 use super::obj;
-use super::{Camera, Mesh, RenderSettings, Scene};
+use super::{Camera, Mesh, RenderSettings, Scene, Texture, MAX_SHININESS};
 use crate::light::{Emission, LightError, LinearLight};
 
 /// Largest accepted image side, in pixels.
@@ -38,6 +39,13 @@ pub const MAX_BUFFER_CELLS: u64 = 1 << 26;
 pub const MAX_SCENE_TRIANGLES: u64 = generators::MAX_TRIANGLES;
 /// Albedo of meshes that have neither a scene material nor an MTL Kd.
 pub const DEFAULT_ALBEDO: [f32; 3] = [0.8, 0.8, 0.8];
+/// Default crease angle for generated normals: faces meeting at more than this stay a hard
+/// edge (a box stays a box), finer tessellation (a scanned dragon) renders smooth. The
+/// common choice of modelling tools (Blender's auto smooth).
+pub const DEFAULT_SMOOTH_ANGLE_DEG: f64 = 30.0;
+/// Phong exponent where neither the scene nor the MTL gives one (used only with a
+/// nonzero specular colour).
+pub const DEFAULT_SHININESS: f64 = 32.0;
 
 /// A line and column in the scene file, both 1-based (the column counts characters).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -223,8 +231,9 @@ pub fn load_str_with_report(
         DVec3::ZERO
     };
     let mut meshes = Vec::new();
+    let mut textures = TextureCache::new();
     for p in pending {
-        place(&cx, p, origin, &mut meshes, &mut report)?;
+        place(&cx, p, origin, &mut meshes, &mut report, &mut textures)?;
     }
     let render = render(&cx, desc.render.as_ref())?;
     for w in &report.warnings {
@@ -520,12 +529,27 @@ fn light(cx: &Cx, i: usize, desc: &Spanned<LightDesc>) -> Result<LinearLight, Sc
 }
 
 /// Geometry before placement.
+#[derive(Default)]
 struct RawMesh {
     name: String,
     positions: Vec<[f64; 3]>,
+    /// Aligned with `positions`.
     normals: Option<Vec<[f64; 3]>>,
+    /// Aligned with `positions`.
+    texcoords: Option<Vec<[f64; 2]>>,
     indices: Vec<[u32; 3]>,
     kd: Option<[f64; 3]>,
+    diffuse_map: Option<PathBuf>,
+    ks: Option<[f64; 3]>,
+    ns: Option<f64>,
+}
+
+/// The scene's own material keys of a mesh entry (each overrides the MTL's).
+#[derive(Clone, Copy, Default)]
+struct MaterialOverride {
+    albedo: Option<[f64; 3]>,
+    specular: Option<[f64; 3]>,
+    shininess: Option<f64>,
 }
 
 /// A mesh entry read and parsed, not yet placed relative to the scene origin.
@@ -533,7 +557,8 @@ struct PendingMesh {
     raws: Vec<RawMesh>,
     linear: DMat3,
     translate: DVec3,
-    albedo: Option<[f64; 3]>,
+    material: MaterialOverride,
+    smooth_deg: f64,
     span: Range<usize>,
     ctx: String,
 }
@@ -597,6 +622,43 @@ fn mesh(
         Some(a) => Some(colour(cx, a, &ctx, "albedo", true)?),
         None => None,
     };
+    let specular = match m.material.as_ref().and_then(|mat| mat.specular.as_ref()) {
+        Some(a) => Some(colour(cx, a, &ctx, "specular", true)?),
+        None => None,
+    };
+    let shininess = match m.material.as_ref().and_then(|mat| mat.shininess.as_ref()) {
+        Some(v) => {
+            let n = *v.get_ref();
+            if !(0.0..=MAX_SHININESS).contains(&n) {
+                return Err(cx.invalid(
+                    v.span(),
+                    &ctx,
+                    format!("shininess = {n}: expected a Phong exponent in [0, {MAX_SHININESS}]"),
+                ));
+            }
+            Some(n)
+        }
+        None => None,
+    };
+    let smooth_deg = match &m.smooth_angle_deg {
+        Some(v) => {
+            let d = *v.get_ref();
+            if !(0.0..=180.0).contains(&d) {
+                return Err(cx.invalid(
+                    v.span(),
+                    &ctx,
+                    format!("smooth_angle_deg = {d}: expected a crease angle in [0, 180] degrees"),
+                ));
+            }
+            d
+        }
+        None => DEFAULT_SMOOTH_ANGLE_DEG,
+    };
+    let material = MaterialOverride {
+        albedo,
+        specular,
+        shininess,
+    };
 
     let (raws, span) = if let Some(tris) = &m.triangles {
         let t = tris.get_ref();
@@ -614,9 +676,8 @@ fn mesh(
         let raw = RawMesh {
             name: "triangles".into(),
             positions,
-            normals: None,
             indices,
-            kd: None,
+            ..Default::default()
         };
         (vec![raw], tris.span())
     } else if let Some(kind) = &m.generator {
@@ -653,7 +714,7 @@ fn mesh(
             positions: g.positions.iter().map(to64).collect(),
             normals: g.normals.as_ref().map(|n| n.iter().map(to64).collect()),
             indices: g.indices.clone(),
-            kd: None,
+            ..Default::default()
         };
         (vec![raw], kind.span())
     } else if let Some(rel) = &m.obj {
@@ -675,8 +736,12 @@ fn mesh(
                 name: r.name,
                 positions: r.positions,
                 normals: r.normals,
+                texcoords: r.texcoords,
                 indices: r.indices,
                 kd: r.kd,
+                diffuse_map: r.diffuse_map,
+                ks: r.ks,
+                ns: r.ns,
             })
             .collect();
         (raws, rel.span())
@@ -688,7 +753,8 @@ fn mesh(
         raws,
         linear,
         translate,
-        albedo,
+        material,
+        smooth_deg,
         span,
         ctx,
     })
@@ -696,33 +762,68 @@ fn mesh(
 
 /// Places a parsed mesh entry relative to the scene origin, cleans it and appends its
 /// meshes to `out`.
+/// Textures by path, loaded once per scene (None: could not be loaded, warned once).
+type TextureCache = HashMap<PathBuf, Option<Arc<Texture>>>;
+
 fn place(
     cx: &Cx,
     pending: PendingMesh,
     origin: DVec3,
     out: &mut Vec<Mesh>,
     report: &mut LoadReport,
+    textures: &mut TextureCache,
 ) -> Result<(), SceneError> {
     let PendingMesh {
         raws,
         linear,
         translate,
-        albedo,
+        material,
+        smooth_deg,
         span,
         ctx,
     } = pending;
     let total: usize = raws.iter().map(|r| r.indices.len()).sum();
     let first = out.len();
-    for raw in raws {
-        let albedo = albedo
+    let where_ = format!("{}:{}", cx.file.display(), cx.location(span.start).line);
+    // Warnings about normals, once per mesh entry (an OBJ of 42 groups gives one line).
+    let mut normal_warnings: Vec<(String, String)> = Vec::new();
+    for mut raw in raws {
+        let albedo = material
+            .albedo
             .or(raw.kd)
             .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
-        let (mesh, skipped, warning) = finish(raw, linear, translate - origin, albedo);
-        let where_ = format!("{}:{}", cx.file.display(), cx.location(span.start).line);
+        // The scene's albedo overrides the texture as it does Kd.
+        let texture = match raw.diffuse_map.take().filter(|_| material.albedo.is_none()) {
+            Some(path) => textures
+                .entry(path.clone())
+                .or_insert_with(|| match Texture::load(&path) {
+                    Ok(t) => Some(Arc::new(t)),
+                    Err(why) => {
+                        report.warnings.push(format!(
+                            "{where_}: {ctx}: texture {} ({why}); using the Kd colour",
+                            path.display()
+                        ));
+                        None
+                    }
+                })
+                .clone(),
+            None => None,
+        };
+        if texture.is_none() {
+            raw.texcoords = None;
+        }
+        let specular = material
+            .specular
+            .or(raw.ks)
+            .map_or([0.0; 3], |c| c.map(|x| x as f32));
+        let shininess = material.shininess.or(raw.ns).unwrap_or(DEFAULT_SHININESS) as f32;
+        let (mut mesh, skipped, warning) =
+            finish(raw, linear, translate - origin, albedo, smooth_deg);
+        mesh.texture = texture.filter(|_| mesh.uvs.is_some());
+        mesh.specular = specular;
+        mesh.shininess = shininess;
         if let Some(w) = warning {
-            report
-                .warnings
-                .push(format!("{where_}: {ctx} (`{}`): {w}", mesh.name));
+            normal_warnings.push((w, mesh.name.clone()));
         }
         if skipped > 0 {
             report.warnings.push(format!(
@@ -736,6 +837,31 @@ fn place(
         }
         report.per_mesh.push((mesh.name.clone(), skipped));
         out.push(mesh);
+    }
+    let mut seen: Vec<&str> = Vec::new();
+    for (w, _) in &normal_warnings {
+        if seen.contains(&w.as_str()) {
+            continue;
+        }
+        seen.push(w);
+        let names: Vec<&str> = normal_warnings
+            .iter()
+            .filter(|(x, _)| x == w)
+            .map(|(_, n)| n.as_str())
+            .collect();
+        let shown = names
+            .iter()
+            .take(3)
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>();
+        let more = if names.len() > 3 {
+            format!(" and {} more", names.len() - 3)
+        } else {
+            String::new()
+        };
+        report
+            .warnings
+            .push(format!("{where_}: {ctx} ({}{more}): {w}", shown.join(", ")));
     }
     if out.len() == first {
         return Err(cx.invalid(
@@ -833,12 +959,19 @@ fn degenerate(t: [[f32; 3]; 3]) -> bool {
 }
 
 /// Places, welds, cleans and classifies one mesh. Returns the mesh, the number of
-/// degenerate triangles skipped and a warning about dropped normals.
+/// degenerate triangles skipped and a warning about its normals.
+///
+/// Positions are welded (equal f32 positions become one vertex) for the topology, so that
+/// closedness does not depend on how the file split vertices for normals or texture
+/// coordinates; normals and texture coordinates stay per face corner, so that a hard
+/// edge of the file stays hard. A mesh without normals gets generated ones
+/// (`generate_normals`, crease angle `smooth_deg`; 0 keeps it flat).
 fn finish(
     raw: RawMesh,
     linear: DMat3,
     translate: DVec3,
     albedo: [f32; 3],
+    smooth_deg: f64,
 ) -> (Mesh, usize, Option<String>) {
     let mut warning = None;
     let positions: Vec<[f32; 3]> = raw
@@ -857,18 +990,18 @@ fn finish(
         .is_some_and(|ns| ns.iter().flatten().any(|x| !x.is_finite()))
     {
         normals = None;
-        warning = Some("zero or non-finite normals; per-vertex normals dropped".to_string());
+        warning =
+            Some("zero or non-finite normals in the file; normals generated instead".to_string());
     }
+    let uvs: Option<Vec<[f32; 2]>> = raw
+        .texcoords
+        .map(|t| t.iter().map(|c| c.map(|x| x as f32)).collect());
     let flip = linear.determinant() < 0.0;
 
-    // Weld vertices at identical positions, so that the topology (and closedness) does
-    // not depend on how the file split vertices for normals or texture coordinates.
     let mut map: HashMap<[u32; 3], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(positions.len());
     let mut welded: Vec<[f32; 3]> = Vec::new();
-    let mut welded_normals: Vec<[f32; 3]> = Vec::new();
-    let mut normals_agree = true;
-    for (k, p) in positions.iter().enumerate() {
+    for p in &positions {
         let fresh = welded.len() as u32;
         let idx = if p.iter().all(|x| x.is_finite()) {
             *map.entry(weld_key(*p)).or_insert(fresh)
@@ -877,65 +1010,171 @@ fn finish(
         };
         if idx == fresh {
             welded.push(*p);
-            if let Some(ns) = &normals {
-                welded_normals.push(ns[k]);
-            }
-        } else if let Some(ns) = &normals {
-            let (n0, n1) = (
-                glam::Vec3::from(welded_normals[idx as usize]),
-                glam::Vec3::from(ns[k]),
-            );
-            if n0.dot(n1) < 1.0 - 1e-6 {
-                normals_agree = false;
-            }
         }
         remap.push(idx);
     }
-    if normals.is_some() && !normals_agree {
-        warning = Some(
-            "different normals at one position (hard edges); per-vertex normals dropped, the geometric normal will be used"
-                .to_string(),
-        );
-        normals = None;
-    }
 
+    // Each attribute compacted to the entries that kept triangles use, in first-use order.
+    let compact = |slot: &mut Vec<u32>, k: u32, count: &mut u32| -> u32 {
+        let s = &mut slot[k as usize];
+        if *s == u32::MAX {
+            *s = *count;
+            *count += 1;
+        }
+        *s
+    };
     let mut skipped = 0;
     let mut used = vec![u32::MAX; welded.len()];
-    let mut out_positions = Vec::new();
-    let mut out_normals = Vec::new();
+    let mut used_raw = vec![u32::MAX; positions.len()];
+    let (mut n_pos, mut n_raw) = (0u32, 0u32);
     let mut indices = Vec::with_capacity(raw.indices.len());
+    let mut corner_indices = Vec::new();
+    let keep_corners = normals.is_some() || uvs.is_some();
     for t in &raw.indices {
-        let mut w = t.map(|k| remap[k as usize]);
+        let mut r = *t;
         if flip {
-            w.swap(1, 2);
+            r.swap(1, 2);
         }
+        let w = r.map(|k| remap[k as usize]);
         if w[0] == w[1] || w[1] == w[2] || w[0] == w[2] || degenerate(w.map(|k| welded[k as usize]))
         {
             skipped += 1;
             continue;
         }
-        indices.push(w.map(|k| {
-            let slot = &mut used[k as usize];
-            if *slot == u32::MAX {
-                *slot = out_positions.len() as u32;
-                out_positions.push(welded[k as usize]);
-                if normals.is_some() {
-                    out_normals.push(welded_normals[k as usize]);
-                }
-            }
-            *slot
-        }));
+        indices.push(w.map(|k| compact(&mut used, k, &mut n_pos)));
+        if keep_corners {
+            corner_indices.push(r.map(|k| compact(&mut used_raw, k, &mut n_raw)));
+        }
     }
+    // The inverse of each compaction: the source entry of each new one.
+    let gather = |src: &[u32], n: u32| {
+        let mut order = vec![0u32; n as usize];
+        for (k, &s) in src.iter().enumerate() {
+            if s != u32::MAX {
+                order[s as usize] = k as u32;
+            }
+        }
+        order
+    };
+    let pos_order = gather(&used, n_pos);
+    let raw_order = gather(&used_raw, n_raw);
+    let out_positions: Vec<[f32; 3]> = pos_order.iter().map(|&k| welded[k as usize]).collect();
+    let pick = |v: &Vec<[f32; 3]>| raw_order.iter().map(|&k| v[k as usize]).collect::<Vec<_>>();
+    let out_normals = normals.as_ref().map(pick);
+    let out_uvs = uvs.map(|v| raw_order.iter().map(|&k| v[k as usize]).collect::<Vec<_>>());
+
+    let (normals, normal_indices) = match out_normals {
+        Some(ns) => (Some(ns), corner_indices.clone()),
+        None if smooth_deg > 0.0 => {
+            let (ns, idx) = generate_normals(&out_positions, &indices, smooth_deg);
+            (Some(ns), idx)
+        }
+        None => (None, Vec::new()),
+    };
+    let uv_indices = if out_uvs.is_some() {
+        corner_indices
+    } else {
+        Vec::new()
+    };
     let mut mesh = Mesh {
         name: raw.name,
         positions: out_positions,
-        normals: normals.map(|_| out_normals),
+        normals,
+        normal_indices,
+        uvs: out_uvs,
+        uv_indices,
         indices,
         albedo,
-        closed: false,
+        ..Default::default()
     };
     mesh.closed = mesh.is_closed_manifold();
     (mesh, skipped, warning)
+}
+
+/// Most incident faces of one vertex compared pairwise; above it a vertex's corners share
+/// one crease decision against the vertex's mean normal (a fan of thousands of triangles
+/// would otherwise cost millions of dot products for one vertex).
+const PAIRWISE_VALENCE: usize = 256;
+
+/// Angle-weighted vertex normals with a crease angle, per face corner: the normal at
+/// corner (t, v) is the sum, over the faces around vertex v whose normal is within
+/// `crease_deg` of face t's, of each face's unit normal times its angle at v (Thuermer and
+/// Wuethrich 1998: independent of how the surface is triangulated), normalised. Faces that
+/// meet at more than the crease angle keep a hard edge. Returns the distinct normals and
+/// each triangle's corner indices into them.
+pub fn generate_normals(
+    positions: &[[f32; 3]],
+    indices: &[[u32; 3]],
+    crease_deg: f64,
+) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let p = |k: u32| {
+        let v = positions[k as usize];
+        DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)
+    };
+    let cos_crease = crease_deg.min(180.0).to_radians().cos();
+    let faces: Vec<(DVec3, [f64; 3])> = indices
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(p);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            let angle = |o: DVec3, x: DVec3, y: DVec3| (x - o).angle_between(y - o);
+            let ang = [angle(a, b, c), angle(b, c, a), angle(c, a, b)];
+            (n, ang.map(|x| if x.is_finite() { x } else { 0.0 }))
+        })
+        .collect();
+    // Corners around each vertex (compressed rows).
+    let mut start = vec![0u32; positions.len() + 1];
+    for t in indices {
+        for &v in t {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..positions.len() {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut around = vec![(0u32, 0u8); indices.len() * 3];
+    for (ti, t) in indices.iter().enumerate() {
+        for (k, &v) in t.iter().enumerate() {
+            around[fill[v as usize] as usize] = (ti as u32, k as u8);
+            fill[v as usize] += 1;
+        }
+    }
+    let mut normals: Vec<[f32; 3]> = Vec::new();
+    let mut corner = vec![[0u32; 3]; indices.len()];
+    let mut local: Vec<([f32; 3], u32)> = Vec::new();
+    for v in 0..positions.len() {
+        let ring = &around[start[v] as usize..start[v + 1] as usize];
+        local.clear();
+        let weighted = |&(t, k): &(u32, u8)| faces[t as usize].0 * faces[t as usize].1[k as usize];
+        let mean = (ring.len() > PAIRWISE_VALENCE)
+            .then(|| ring.iter().map(weighted).sum::<DVec3>().normalize_or_zero());
+        for &(t, k) in ring {
+            let nt = faces[t as usize].0;
+            let sum: DVec3 = match mean {
+                Some(m) if nt.dot(m) >= cos_crease => m,
+                Some(_) => nt,
+                None => ring
+                    .iter()
+                    .filter(|(t2, _)| faces[*t2 as usize].0.dot(nt) >= cos_crease)
+                    .map(weighted)
+                    .sum(),
+            };
+            let n = sum.try_normalize().unwrap_or(nt);
+            let n = n.as_vec3().to_array();
+            let id = match local.iter().find(|(m, _)| *m == n) {
+                Some(&(_, id)) => id,
+                None => {
+                    let id = normals.len() as u32;
+                    normals.push(n);
+                    local.push((n, id));
+                    id
+                }
+            };
+            corner[t as usize][k as usize] = id;
+        }
+    }
+    (normals, corner)
 }
 
 fn render(cx: &Cx, desc: Option<&RenderDesc>) -> Result<RenderSettings, SceneError> {

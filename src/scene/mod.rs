@@ -9,12 +9,20 @@ pub mod generators;
 pub mod load;
 pub mod obj;
 pub mod overrides;
+pub mod texture;
 
 pub use load::{load, load_str, SceneError};
+
+use std::sync::Arc;
 
 use glam::DVec3;
 
 use crate::light::LinearLight;
+pub use texture::Texture;
+
+/// Largest accepted specular exponent (`shininess`, MTL `Ns`): the glossy integral is
+/// tested up to it (light.rs), and a lobe narrower than ~1/sqrt(10^4) rad is a mirror.
+pub const MAX_SHININESS: f64 = 10_000.0;
 
 /// A triangle mesh as both shadow methods see it.
 #[derive(Clone, Debug, Default)]
@@ -23,12 +31,26 @@ pub struct Mesh {
     pub name: String,
     /// Vertex positions relative to the scene's `origin`.
     pub positions: Vec<[f32; 3]>,
-    /// Per-vertex shading normals (unit length), when the mesh has them.
+    /// Shading normals (unit length), when the mesh has them: per vertex (aligned with
+    /// `positions`) when `normal_indices` is empty, else per face corner through it.
     pub normals: Option<Vec<[f32; 3]>>,
-    /// Triangles, as indices into `positions` (and `normals`).
+    /// Per-corner indices into `normals`, one triple per triangle; empty: `indices`.
+    /// Corners of one position may carry different normals (hard edges stay hard).
+    pub normal_indices: Vec<[u32; 3]>,
+    /// Texture coordinates (OBJ `vt`), when the mesh has a texture and them.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// Per-corner indices into `uvs`, one triple per triangle; empty: `indices`.
+    pub uv_indices: Vec<[u32; 3]>,
+    /// Triangles, as indices into `positions`.
     pub indices: Vec<[u32; 3]>,
-    /// Diffuse albedo, linear RGB in [0, 1].
+    /// Diffuse albedo, linear RGB in [0, 1] (where there is no texture).
     pub albedo: [f32; 3],
+    /// Diffuse texture (MTL `map_Kd`), replacing `albedo` where the mesh has `uvs`.
+    pub texture: Option<Arc<Texture>>,
+    /// Specular colour ks, linear RGB in [0, 1] (0: no glossy term).
+    pub specular: [f32; 3],
+    /// Phong exponent of the glossy lobe, in [0, MAX_SHININESS].
+    pub shininess: f32,
     /// True only when the mesh is known to be closed and consistently oriented (outward
     /// normals by the right-hand rule). Back-face culling in the buffer is applied to
     /// closed meshes only: on open geometry it would change the answer.
@@ -81,6 +103,37 @@ impl Mesh {
             v += a.dot(b.cross(c));
         }
         v / 6.0
+    }
+
+    /// The shading normals of triangle `i`'s corners, when the mesh has normals.
+    #[inline]
+    pub fn corner_normals(&self, i: usize) -> Option<[[f32; 3]; 3]> {
+        let ns = self.normals.as_ref()?;
+        let idx = self.normal_indices.get(i).unwrap_or(&self.indices[i]);
+        Some(idx.map(|k| ns[k as usize]))
+    }
+
+    /// The texture coordinates of triangle `i`'s corners, when the mesh has them.
+    #[inline]
+    pub fn corner_uvs(&self, i: usize) -> Option<[[f32; 2]; 3]> {
+        let uvs = self.uvs.as_ref()?;
+        let idx = self.uv_indices.get(i).unwrap_or(&self.indices[i]);
+        Some(idx.map(|k| uvs[k as usize]))
+    }
+
+    /// The diffuse albedo at barycentrics (u, v) of triangle `i` (Embree's: the point is
+    /// (1 - u - v) v0 + u v1 + v v2): the texture where there is one, else `albedo`.
+    #[inline]
+    pub fn albedo_at(&self, i: usize, u: f64, v: f64) -> [f32; 3] {
+        match (&self.texture, self.corner_uvs(i)) {
+            (Some(t), Some([a, b, c])) => {
+                let w = 1.0 - u - v;
+                let s = w * a[0] as f64 + u * b[0] as f64 + v * c[0] as f64;
+                let r = w * a[1] as f64 + u * b[1] as f64 + v * c[1] as f64;
+                t.sample(s, r)
+            }
+            _ => self.albedo,
+        }
     }
 
     /// The three vertices of triangle `i`.
@@ -159,7 +212,8 @@ pub struct RenderSettings {
 impl Default for RenderSettings {
     fn default() -> Self {
         RenderSettings {
-            shadows: ShadowMode::Sampled,
+            // The exact shadows are the product's main job: analytic unless asked otherwise.
+            shadows: ShadowMode::Analytic,
             samples: 16,
             sampling: Sampling::Stratified,
             // Measured on the four shipped scenes at 640x480 (`penumbra compare

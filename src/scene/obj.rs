@@ -12,12 +12,22 @@ pub struct RawModel {
     pub name: String,
     /// Vertex positions.
     pub positions: Vec<[f64; 3]>,
-    /// Per-vertex normals, aligned with `positions`, when every vertex has one.
+    /// Per-vertex normals, aligned with `positions`, when every vertex has one. tobj splits
+    /// a position that carries several normals into several vertices, so these are the
+    /// file's normals per face corner: hard edges stay hard.
     pub normals: Option<Vec<[f64; 3]>>,
+    /// Texture coordinates (`vt`), aligned with `positions`, when every vertex has one.
+    pub texcoords: Option<Vec<[f64; 2]>>,
     /// Triangles, every index checked against `positions`.
     pub indices: Vec<[u32; 3]>,
     /// The material's diffuse colour (Kd), when the model has a usable one.
     pub kd: Option<[f64; 3]>,
+    /// The material's diffuse texture (`map_Kd`), resolved relative to its MTL file.
+    pub diffuse_map: Option<PathBuf>,
+    /// The material's specular colour (Ks), when it has a usable one.
+    pub ks: Option<[f64; 3]>,
+    /// The material's specular exponent (Ns), when it has a usable one.
+    pub ns: Option<f64>,
 }
 
 /// Why an OBJ file was refused.
@@ -49,6 +59,10 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
 
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_failures: RefCell<Vec<(PathBuf, String)>> = RefCell::new(Vec::new());
+    // The directory of each loaded MTL file with its number of materials, in load order
+    // (tobj appends the libraries' materials in that order): texture paths are relative to
+    // the MTL file that names them.
+    let mtl_dirs: RefCell<Vec<(PathBuf, usize)>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         single_index: true,
         triangulate: true,
@@ -58,8 +72,12 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |p| {
         let full = dir.join(p);
         let r = tobj::load_mtl(&full);
-        if let Err(e) = &r {
-            mtl_failures.borrow_mut().push((full, e.to_string()));
+        match &r {
+            Err(e) => mtl_failures.borrow_mut().push((full, e.to_string())),
+            Ok((mats, _)) => mtl_dirs.borrow_mut().push((
+                full.parent().map(Path::to_path_buf).unwrap_or_default(),
+                mats.len(),
+            )),
         }
         r
     });
@@ -75,6 +93,21 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
         ));
     }
     let materials = materials.unwrap_or_default();
+    let mtl_dirs = mtl_dirs.into_inner();
+    let mtl_dir_of = |mut i: usize| -> PathBuf {
+        for (d, n) in &mtl_dirs {
+            if i < *n {
+                return d.clone();
+            }
+            i -= n;
+        }
+        dir.clone()
+    };
+    // Per-group findings, reported once per OBJ file (a file of 42 groups gives one
+    // warning, not 42): what, and the groups concerned.
+    let mut missing_normals: Vec<String> = Vec::new();
+    let mut missing_uvs: Vec<String> = Vec::new();
+    let mut emissive: Vec<String> = Vec::new();
 
     let stem = path
         .file_stem()
@@ -120,10 +153,7 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
         let normals = if m.normals.is_empty() {
             None
         } else if m.normals.len() != m.positions.len() {
-            warnings.push(format!(
-                "OBJ file {}: model `{name}`: some vertices have no normal; per-vertex normals dropped",
-                path.display()
-            ));
+            missing_normals.push(name.clone());
             None
         } else {
             Some(
@@ -133,7 +163,51 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
                     .collect(),
             )
         };
-        let kd = match m.material_id.and_then(|i| materials.get(i)) {
+        let material = m
+            .material_id
+            .and_then(|i| materials.get(i).map(|mat| (i, mat)));
+        let diffuse_map = material.and_then(|(i, mat)| {
+            mat.diffuse_texture
+                .as_ref()
+                .filter(|t| !t.trim().is_empty())
+                .map(|t| mtl_dir_of(i).join(t.trim()))
+        });
+        let texcoords = if diffuse_map.is_none() {
+            None
+        } else if m.texcoords.len() != nv * 2 {
+            missing_uvs.push(name.clone());
+            None
+        } else {
+            Some(
+                m.texcoords
+                    .chunks_exact(2)
+                    .map(|c| [c[0] as f64, c[1] as f64])
+                    .collect(),
+            )
+        };
+        let ks = material.and_then(|(_, mat)| mat.specular).and_then(|ks| {
+            if ks.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
+                Some(ks.map(f64::from))
+            } else {
+                warnings.push(format!(
+                    "OBJ file {}: material `{}` has Ks {ks:?} outside [0, 1]; no specular term",
+                    path.display(),
+                    mat_name(material)
+                ));
+                None
+            }
+        });
+        let ns = material
+            .and_then(|(_, mat)| mat.shininess)
+            .map(f64::from)
+            .filter(|n| n.is_finite() && *n >= 0.0)
+            .map(|n| n.min(crate::scene::MAX_SHININESS));
+        if let Some((_, mat)) = material {
+            if mat.emissive.is_some_and(|ke| ke.iter().any(|c| *c > 0.0)) {
+                emissive.push(format!("`{name}` (material `{}`)", mat.name));
+            }
+        }
+        let kd = match material.map(|(_, mat)| mat) {
             Some(mat) => match mat.diffuse {
                 Some(kd) if kd.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) => {
                     Some(kd.map(f64::from))
@@ -154,9 +228,49 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
             name,
             positions,
             normals,
+            texcoords,
             indices,
             kd,
+            diffuse_map,
+            ks,
+            ns,
         });
+    }
+    let groups = |names: &[String]| -> String {
+        const SHOWN: usize = 3;
+        let mut s = names
+            .iter()
+            .take(SHOWN)
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if names.len() > SHOWN {
+            s += &format!(" and {} more", names.len() - SHOWN);
+        }
+        s
+    };
+    if !missing_normals.is_empty() {
+        warnings.push(format!(
+            "OBJ file {}: {} group(s) have vertices without a normal ({}); their normals are generated instead",
+            path.display(),
+            missing_normals.len(),
+            groups(&missing_normals)
+        ));
+    }
+    if !missing_uvs.is_empty() {
+        warnings.push(format!(
+            "OBJ file {}: {} textured group(s) have vertices without texture coordinates ({}); they use the Kd colour",
+            path.display(),
+            missing_uvs.len(),
+            groups(&missing_uvs)
+        ));
+    }
+    if !emissive.is_empty() {
+        warnings.push(format!(
+            "OBJ file {}: emissive material (Ke) on {}: emission from meshes is not part of the light model (only [[light]] segments emit); rendered as a diffuse surface",
+            path.display(),
+            emissive.join(", ")
+        ));
     }
     if out.iter().all(|m| m.indices.is_empty()) {
         return Err(ObjError {
@@ -165,6 +279,10 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
         });
     }
     Ok(out)
+}
+
+fn mat_name(m: Option<(usize, &tobj::Material)>) -> &str {
+    m.map_or("", |(_, mat)| mat.name.as_str())
 }
 
 /// Line-numbered checks of vertex data and face indices, before tobj sees the text.

@@ -112,6 +112,46 @@ pub enum Method {
     },
 }
 
+impl Method {
+    /// The method in words, for summaries: "analytic shadows (ray-oriented buffer, 360 x
+    /// 25 cells, back-face culling on)", "sampled shadows (64 stratified points per
+    /// light)", "no shadows".
+    pub fn describe(&self) -> String {
+        match self {
+            Method::None => "no shadows (every light unoccluded)".to_string(),
+            Method::Sampled { samples, sampling } => {
+                let how = match sampling {
+                    Sampling::Stratified => "stratified",
+                    Sampling::Regular => "regular",
+                    Sampling::Random => "random",
+                };
+                format!(
+                    "sampled shadows ({samples} {how} point{} per light, Embree shadow rays)",
+                    if *samples == 1 { "" } else { "s" }
+                )
+            }
+            Method::Analytic { accel, opts } => {
+                let structure = match accel {
+                    Accel::Rob => format!(
+                        "ray-oriented buffer, {} x {} cells, back-face culling {}",
+                        opts.rob.sectors,
+                        opts.rob.bands,
+                        if opts.rob.cull { "on" } else { "off" }
+                    ),
+                    Accel::LightBuffer => format!("light buffer, {} sectors", opts.rob.sectors),
+                    Accel::Grid => format!("3D grid, {} voxels a side", opts.grid),
+                    Accel::Combined => format!(
+                        "light buffer ({} sectors) and 3D grid ({} a side) combined",
+                        opts.rob.sectors, opts.grid
+                    ),
+                    Accel::Brute => "every triangle, no structure".to_string(),
+                };
+                format!("analytic shadows (exact visible intervals; {structure})")
+            }
+        }
+    }
+}
+
 /// The shadow pass's output: receiver-major arrays, `[receiver * lights + light]`.
 #[derive(Clone, Debug, Default)]
 pub struct ShadowResult {
@@ -142,4 +182,30 @@ pub struct ShadowStats {
     pub counters: QueryCounters,
     /// Shadow rays traced (sampled).
     pub rays: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_are_described_in_words() {
+        let a = Method::Analytic {
+            accel: Accel::Rob,
+            opts: AccelOptions::default(),
+        };
+        assert_eq!(
+            a.describe(),
+            "analytic shadows (exact visible intervals; ray-oriented buffer, 720 x 50 cells, back-face culling off)"
+        );
+        let s = Method::Sampled {
+            samples: 64,
+            sampling: Sampling::Stratified,
+        };
+        assert_eq!(
+            s.describe(),
+            "sampled shadows (64 stratified points per light, Embree shadow rays)"
+        );
+        assert!(!Method::None.describe().contains('{'));
+    }
 }

@@ -1,0 +1,331 @@
+//! Shading attributes of real meshes: an OBJ's own normals per face corner (hard edges stay
+//! hard), generated angle-weighted normals with a crease angle, one warning per mesh, and
+//! MTL `map_Kd` textures (PNG and JPEG, sRGB decoded, `vt` coordinates, paths relative to
+//! the MTL file). Every file is made by the test in a temporary directory.
+
+use std::path::Path;
+
+use glam::{DVec3, Vec3};
+use penumbra::render;
+use penumbra::scene::load::load_with_report;
+use penumbra::scene::texture::srgb_to_linear;
+use penumbra::scene::{Mesh, Scene};
+use penumbra::shadows::Method;
+
+const CAMERA: &str = "[camera]\neye = [3, -4, 2.5]\nlook_at = [0, 0, 0]\nwidth = 8\nheight = 6\n\
+                      [[light]]\na = [-1, 0, 4]\nb = [1, 0, 4]\n";
+
+fn load(dir: &Path, text: &str) -> (Scene, Vec<String>) {
+    let p = dir.join("scene.toml");
+    std::fs::write(&p, text).unwrap();
+    let (s, r) = load_with_report(&p).unwrap();
+    (s, r.warnings)
+}
+
+fn cube_obj(with_normals: bool) -> String {
+    let mut s = String::from("o cube\n");
+    for k in 0..8 {
+        s += &format!("v {} {} {}\n", k & 1, (k >> 1) & 1, (k >> 2) & 1);
+    }
+    // Faces as quads, outward by the right-hand rule; normals -x +x -y +y -z +z.
+    let faces = [
+        ([0, 4, 6, 2], 1),
+        ([1, 3, 7, 5], 2),
+        ([0, 1, 5, 4], 3),
+        ([2, 6, 7, 3], 4),
+        ([0, 2, 3, 1], 5),
+        ([4, 5, 7, 6], 6),
+    ];
+    if with_normals {
+        s += "vn -1 0 0\nvn 1 0 0\nvn 0 -1 0\nvn 0 1 0\nvn 0 0 -1\nvn 0 0 1\n";
+    }
+    for (q, n) in faces {
+        s += "f";
+        for v in q {
+            if with_normals {
+                s += &format!(" {}//{n}", v + 1);
+            } else {
+                s += &format!(" {}", v + 1);
+            }
+        }
+        s += "\n";
+    }
+    s
+}
+
+fn geometric_normal(m: &Mesh, t: usize) -> Vec3 {
+    let [a, b, c] = m.triangle(t).map(Vec3::from);
+    (b - a).cross(c - a).normalize()
+}
+
+/// A cube whose file gives each face its own normal (every corner position carries three
+/// normals): the normals are kept per corner, equal to each face's, without a warning, and
+/// the welded mesh is still closed.
+#[test]
+fn obj_normals_stay_per_corner_with_hard_edges() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("cube.obj"), cube_obj(true)).unwrap();
+    let (s, w) = load(d.path(), &format!("{CAMERA}[[mesh]]\nobj = \"cube.obj\"\n"));
+    assert!(w.is_empty(), "{w:?}");
+    let m = &s.meshes[0];
+    assert!(m.closed);
+    assert_eq!(m.positions.len(), 8);
+    for t in 0..m.triangle_count() {
+        let ng = geometric_normal(m, t);
+        for n in m.corner_normals(t).unwrap() {
+            assert!(
+                (Vec3::from(n) - ng).length() < 1e-6,
+                "triangle {t}: {n:?} vs {ng}"
+            );
+        }
+    }
+}
+
+/// Generated normals on a closed cube: with the default crease angle (30 degrees) its
+/// 90-degree edges stay hard; with `smooth_angle_deg = 180` each corner's normal is the
+/// angle-weighted mean of its three faces, the diagonal, whatever the triangulation; with
+/// 0 the mesh is flat (no normals).
+#[test]
+fn generated_normals_respect_the_crease_angle() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("cube.obj"), cube_obj(false)).unwrap();
+    let (s, w) = load(d.path(), &format!("{CAMERA}[[mesh]]\nobj = \"cube.obj\"\n"));
+    assert!(w.is_empty(), "{w:?}");
+    let m = &s.meshes[0];
+    for t in 0..m.triangle_count() {
+        let ng = geometric_normal(m, t);
+        for n in m.corner_normals(t).unwrap() {
+            assert!((Vec3::from(n) - ng).length() < 1e-6);
+        }
+    }
+    let (s, _) = load(
+        d.path(),
+        &format!("{CAMERA}[[mesh]]\nobj = \"cube.obj\"\nsmooth_angle_deg = 180\n"),
+    );
+    let m = &s.meshes[0];
+    let centre = m.positions.iter().map(|p| Vec3::from(*p)).sum::<Vec3>() / 8.0;
+    for t in 0..m.triangle_count() {
+        let [a, b, c] = m.indices[t];
+        for (v, n) in [a, b, c].into_iter().zip(m.corner_normals(t).unwrap()) {
+            let radial = (Vec3::from(m.positions[v as usize]) - centre).normalize();
+            assert!(
+                (Vec3::from(n) - radial).length() < 1e-6,
+                "{n:?} vs {radial}"
+            );
+        }
+    }
+    let (s, _) = load(
+        d.path(),
+        &format!("{CAMERA}[[mesh]]\nobj = \"cube.obj\"\nsmooth_angle_deg = 0\n"),
+    );
+    assert!(s.meshes[0].normals.is_none());
+}
+
+/// An icosahedron subdivided three times onto the unit sphere (1,280 faces, closed, no
+/// normals in the file): the generated normals are the sphere's to within the faces'
+/// angular size (about 4 degrees between neighbours; the angle-weighted mean is far closer,
+/// 0.5 degrees is the bound asserted).
+#[test]
+fn generated_normals_on_a_closed_sphere_are_radial() {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut v: Vec<DVec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|p| DVec3::from_array(*p).normalize())
+    .collect();
+    let mut f: Vec<[usize; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..3 {
+        let mut mid = std::collections::HashMap::new();
+        let mut m = |a: usize, b: usize, v: &mut Vec<DVec3>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                v.push(((v[a] + v[b]) / 2.0).normalize());
+                v.len() - 1
+            })
+        };
+        let mut g = Vec::new();
+        for [a, b, c] in f {
+            let (ab, bc, ca) = (m(a, b, &mut v), m(b, c, &mut v), m(c, a, &mut v));
+            g.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        f = g;
+    }
+    let mut obj = String::new();
+    for p in &v {
+        obj += &format!("v {:.17} {:.17} {:.17}\n", p.x, p.y, p.z);
+    }
+    for [a, b, c] in &f {
+        obj += &format!("f {} {} {}\n", a + 1, b + 1, c + 1);
+    }
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("ico.obj"), obj).unwrap();
+    let (s, w) = load(d.path(), &format!("{CAMERA}[[mesh]]\nobj = \"ico.obj\"\n"));
+    assert!(w.is_empty(), "{w:?}");
+    let m = &s.meshes[0];
+    assert_eq!(m.triangle_count(), 1280);
+    assert!(m.closed);
+    let mut worst: f64 = 0.0;
+    for t in 0..m.triangle_count() {
+        for (k, n) in m.corner_normals(t).unwrap().into_iter().enumerate() {
+            let p = s.world(m.positions[m.indices[t][k] as usize]).normalize();
+            let n = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+            worst = worst.max(n.angle_between(p).to_degrees());
+        }
+    }
+    assert!(worst < 0.5, "worst normal {worst} degrees off radial");
+}
+
+/// An OBJ of many groups, each with vertices that lack a normal, gives one warning for the
+/// whole file, not one per group.
+#[test]
+fn one_normal_warning_per_mesh() {
+    let mut obj = String::from("vn 0 0 1\n");
+    for g in 0..5 {
+        let b = 4 * g;
+        obj += &format!(
+            "g part{g}\nv {b} 0 0\nv {} 0 0\nv {b} 1 0\nv {} 1 0\nf {}//1 {}//1 {}//1\nf {} {} {}\n",
+            b + 1,
+            b + 1,
+            b + 1,
+            b + 2,
+            b + 3,
+            b + 2,
+            b + 4,
+            b + 3
+        );
+    }
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("parts.obj"), obj).unwrap();
+    let (s, w) = load(
+        d.path(),
+        &format!("{CAMERA}[[mesh]]\nobj = \"parts.obj\"\n"),
+    );
+    assert_eq!(s.meshes.len(), 5);
+    let about_normals = w.iter().filter(|w| w.contains("normal")).count();
+    assert_eq!(about_normals, 1, "{w:?}");
+}
+
+/// A unit quad in z = 0 with `vt` = (x, y), seen from straight above, with a camera whose
+/// image is the quad's square: ambient 1 and a dark light make each pixel's radiance its
+/// albedo exactly.
+fn quad_scene(dir: &Path, mtl: &str) -> (Scene, Vec<String>) {
+    std::fs::create_dir_all(dir.join("models/maps")).unwrap();
+    std::fs::write(
+        dir.join("models/quad.obj"),
+        "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nusemtl tex\nf 1/1/1 2/2/1 3/3/1 4/4/1\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("models/quad.mtl"), mtl).unwrap();
+    load(
+        dir,
+        "[camera]\neye = [0.5, 0.5, 3]\nlook_at = [0.5, 0.5, 0]\nup = [0, 1, 0]\nfov_deg = 15\n\
+         width = 32\nheight = 32\n[[light]]\na = [0, 0, 5]\nb = [1, 0, 5]\nintensity = 0\n\
+         [[mesh]]\nobj = \"models/quad.obj\"\n[render]\nambient = [1, 1, 1]\nshadows = \"none\"\n",
+    )
+}
+
+fn radiance_at(s: &Scene, x: f64, y: f64) -> [f32; 3] {
+    let (f, _) = render::render(s, &Method::None, 1, &|_| {}).unwrap();
+    // The camera sees [0.5 - r, 0.5 + r]^2 with r = 3 tan(7.5 deg).
+    let r = 3.0 * 7.5f64.to_radians().tan();
+    let px = ((x - 0.5 + r) / (2.0 * r) * f.width as f64) as usize;
+    let py = ((0.5 + r - y) / (2.0 * r) * f.height as f64) as usize;
+    f.pixels[py * f.width as usize + px]
+}
+
+/// 4 x 4 texels, one colour per 2 x 2 quadrant, so that bilinear filtering is exact over
+/// the middle of each quadrant: top left (188, 0, 0), top right (0, 188, 0), bottom left
+/// (0, 0, 188), bottom right (255, 255, 255).
+fn quadrant_image() -> image::RgbImage {
+    image::RgbImage::from_fn(4, 4, |x, y| match (x < 2, y < 2) {
+        (true, true) => image::Rgb([188, 0, 0]),
+        (false, true) => image::Rgb([0, 188, 0]),
+        (true, false) => image::Rgb([0, 0, 188]),
+        (false, false) => image::Rgb([255, 255, 255]),
+    })
+}
+
+#[test]
+fn png_texture_renders_through_vt_in_linear_rgb() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("models/maps")).unwrap();
+    quadrant_image()
+        .save(d.path().join("models/maps/quadrants.png"))
+        .unwrap();
+    // The path is relative to the MTL file (models/), not to the scene.
+    let (s, w) = quad_scene(
+        d.path(),
+        "newmtl tex\nKd 0.1 0.2 0.3\nmap_Kd maps/quadrants.png\n",
+    );
+    assert!(w.is_empty(), "{w:?}");
+    assert!(s.meshes[0].texture.is_some());
+    let l = srgb_to_linear(188);
+    // OBJ v points up the image: world y = 0.75 is the image's top half.
+    assert_eq!(radiance_at(&s, 0.25, 0.75), [l, 0.0, 0.0]);
+    assert_eq!(radiance_at(&s, 0.75, 0.75), [0.0, l, 0.0]);
+    assert_eq!(radiance_at(&s, 0.25, 0.25), [0.0, 0.0, l]);
+    assert_eq!(radiance_at(&s, 0.75, 0.25), [1.0, 1.0, 1.0]);
+}
+
+#[test]
+fn jpeg_texture_is_decoded() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("models/maps")).unwrap();
+    image::RgbImage::from_pixel(16, 16, image::Rgb([200, 100, 50]))
+        .save(d.path().join("models/maps/flat.jpg"))
+        .unwrap();
+    let (s, w) = quad_scene(d.path(), "newmtl tex\nmap_Kd maps/flat.jpg\n");
+    assert!(w.is_empty(), "{w:?}");
+    let got = radiance_at(&s, 0.4, 0.6);
+    // JPEG is lossy: a flat colour comes back within a few codes.
+    for (g, c) in got.iter().zip([200u8, 100, 50]) {
+        let (lo, hi) = (srgb_to_linear(c - 4), srgb_to_linear(c + 4));
+        assert!((lo..=hi).contains(g), "{got:?}");
+    }
+}
+
+#[test]
+fn missing_texture_is_one_warning_and_kd() {
+    let d = tempfile::tempdir().unwrap();
+    let (s, w) = quad_scene(
+        d.path(),
+        "newmtl tex\nKd 0.25 0.5 0.75\nmap_Kd maps/nothere.png\n",
+    );
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("nothere.png"), "{w:?}");
+    assert!(s.meshes[0].texture.is_none());
+    assert_eq!(radiance_at(&s, 0.3, 0.3), [0.25, 0.5, 0.75]);
+}
