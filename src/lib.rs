@@ -22,5 +22,6 @@ pub mod rng;
 pub mod rob;
 pub mod scene;
 pub mod shadows;
+pub mod specular;
 pub mod stability;
 pub mod stats;

@@ -196,6 +196,12 @@ impl Kernel {
         }
     }
 
+    /// The light's emission profile.
+    #[inline]
+    pub fn emission(&self) -> Emission {
+        self.emission
+    }
+
     /// sigma of light parameter `s` in [0, 1].
     #[inline]
     pub fn sigma(&self, s: f64) -> f64 {

@@ -151,6 +151,7 @@ pub fn probe(
                 x: p.x + d * p.n,
                 n: p.n,
                 key: i as u64,
+                gloss: crate::specular::Gloss::NONE,
             }
         })
         .collect();

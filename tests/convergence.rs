@@ -22,8 +22,20 @@ enum Class {
     Lit,
 }
 
-/// RMS over the receivers of `class` of (E_N - E) / E_unoccluded, per light, for each N.
-fn errors(s: &Setup, sampling: Sampling, class: Class) -> Vec<f64> {
+/// RMS over the receivers of `class` of (Q_N - Q) / Q_unoccluded for each N, Q the
+/// quantity that `q` picks (the irradiance E or the glossy term S),
+/// normalised per receiver by its unoccluded value (`per_receiver`) or by the RMS of the
+/// unoccluded values over the set. The glossy term needs the second: where only the tail
+/// of a lobe reaches an end of the light, S is a sliver of the light's worth, and its
+/// error relative to itself converges like a narrow spike's (as N^-0.5) and would swamp
+/// the RMS, as it does not in an image.
+fn errors_of(
+    s: &Setup,
+    sampling: Sampling,
+    class: Class,
+    q: impl Fn(&penumbra::shadows::ShadowResult) -> &Vec<f64>,
+    per_receiver: bool,
+) -> Vec<f64> {
     let exact = s.run(&analytic());
     let lit = s.run(&Method::None);
     let nl = exact.lights;
@@ -35,22 +47,24 @@ fn errors(s: &Setup, sampling: Sampling, class: Class) -> Vec<f64> {
             .collect(),
     };
     assert!(set.len() > 200, "only {} {class:?} receivers", set.len());
+    let slots: Vec<usize> = set
+        .iter()
+        .flat_map(|&i| (0..nl).map(move |l| i * nl + l))
+        .filter(|&k| q(&lit)[k] > 0.0)
+        .collect();
+    let rms_lit =
+        (slots.iter().map(|&k| q(&lit)[k].powi(2)).sum::<f64>() / slots.len() as f64).sqrt();
     NS.iter()
         .map(|&n| {
             let r = s.run(&sampled(n, sampling));
-            let mut sum = 0.0;
-            let mut count = 0usize;
-            for &i in &set {
-                for l in 0..nl {
-                    let k = i * nl + l;
-                    if lit.irradiance[k] > 0.0 {
-                        let e = (r.irradiance[k] - exact.irradiance[k]) / lit.irradiance[k];
-                        sum += e * e;
-                        count += 1;
-                    }
-                }
-            }
-            (sum / count as f64).sqrt()
+            let sum: f64 = slots
+                .iter()
+                .map(|&k| {
+                    let norm = if per_receiver { q(&lit)[k] } else { rms_lit };
+                    ((q(&r)[k] - q(&exact)[k]) / norm).powi(2)
+                })
+                .sum();
+            (sum / slots.len() as f64).sqrt()
         })
         .collect()
 }
@@ -76,6 +90,16 @@ fn slope(err: &[f64]) -> f64 {
 /// averaged over hundreds of receivers is stable to about +-0.1, and at N = 1 the
 /// asymptotic rate has not set in.
 fn check_rates(s: &Setup, label: &str) {
+    check_rates_of(s, label, |r| &r.irradiance, true)
+}
+
+/// `check_rates` on the quantity that `q` picks.
+fn check_rates_of(
+    s: &Setup,
+    label: &str,
+    q: impl Fn(&penumbra::shadows::ShadowResult) -> &Vec<f64> + Copy,
+    per_receiver: bool,
+) {
     let cases = [
         (Class::Penumbra, Sampling::Stratified, -1.35, -0.8),
         (Class::Penumbra, Sampling::Regular, -1.35, -0.7),
@@ -86,7 +110,7 @@ fn check_rates(s: &Setup, label: &str) {
     ];
     let mut failures = vec![];
     for (class, sampling, lo, hi) in cases {
-        let e = errors(s, sampling, class);
+        let e = errors_of(s, sampling, class, q, per_receiver);
         let k = slope(&e);
         eprintln!("{label} {class:?} {sampling:?}: errors {e:.3?} slope {k:.2}");
         // Monotone decrease, allowing 10% statistical wobble.
@@ -277,4 +301,48 @@ fn sampled_converges_to_closed_form_without_occluders() {
     // Smooth integrand: stratified sampling error ~ N^-1.5 or better; at N = 1024 the worst
     // receiver is far below 1e-3.
     assert!(prev < 1e-3, "{prev}");
+}
+
+/// The glossy term S_N of the sampled side (the same normalised Phong BRDF at each light
+/// sample) converges to the analytic S (the lobe integrated over the exact visible
+/// intervals) at each strategy's rate, on a random scene whose floor and occluders are
+/// glossy with a lobe the samples resolve (m = 20): the bounds of `check_rates`.
+#[test]
+fn glossy_random_scenes_converge() {
+    for (seed, emission) in [(4, Emission::Isotropic), (5, Emission::Tube)] {
+        let mut scene = random_scene(seed, emission);
+        scene.meshes[0].specular = [0.5; 3];
+        scene.meshes[0].shininess = 20.0;
+        let s = Setup::new(scene, 1);
+        check_rates_of(
+            &s,
+            &format!("glossy random {seed} {emission:?}"),
+            |r| &r.specular,
+            false,
+        );
+    }
+}
+
+/// The shipped glossy scene (a floor lobe of m = 2000, narrower than the light's sample
+/// spacing below N ~ 1000): the sampled glossy term's RMS error falls with N for every
+/// strategy toward the analytic one, by a factor of at least 10 from N = 1 to N = 1024
+/// (measured: 25 to 30 for random, 800 to 2,000 for stratified).
+#[test]
+fn glossy_tubes_sampled_falls_toward_analytic() {
+    let s = Setup::new(shipped("glossy-tubes.toml", 96, 72), 1);
+    let mut failures = vec![];
+    for class in [Class::Penumbra, Class::Lit] {
+        for sampling in [Sampling::Stratified, Sampling::Random] {
+            let e = errors_of(&s, sampling, class, |r| &r.specular, false);
+            eprintln!(
+                "glossy-tubes specular {class:?} {sampling:?}: errors {e:.3?} slope {:.2}",
+                slope(&e)
+            );
+            let monotone = e.windows(2).all(|w| w[1] < w[0] * 1.1);
+            if !(monotone && e[5] * 10.0 < e[0]) {
+                failures.push(format!("{class:?} {sampling:?}: {e:.3?}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "glossy-tubes: {failures:#?}");
 }

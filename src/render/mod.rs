@@ -104,8 +104,9 @@ pub fn shadow_pass(
     })
 }
 
-/// Lambert shading: radiance = albedo / pi * sum over lights of colour * E, plus albedo *
-/// ambient; averaged over each pixel's samples; misses see the background.
+/// Shading: radiance = albedo / pi * sum over lights of colour * E, plus ks * sum over
+/// lights of colour * S (the normalised Phong lobe, `specular`), plus albedo * ambient;
+/// averaged over each pixel's samples; misses see the background.
 pub fn shade(
     scene: &Scene,
     g: &GBuffer,
@@ -131,13 +132,24 @@ pub fn shade(
             return [0.0; 3];
         }
         let mut e = [0f64; 3];
+        let mut sp = [0f64; 3];
+        let glossy = s.receiver.gloss.is_active() && !shadows.specular.is_empty();
         for (li, l) in scene.lights.iter().enumerate() {
             let v = shadows.irradiance[ri as usize * nl + li];
             for (ec, lc) in e.iter_mut().zip(l.color) {
                 *ec += lc * v;
             }
+            if glossy {
+                let v = shadows.specular[ri as usize * nl + li];
+                for (sc, lc) in sp.iter_mut().zip(l.color) {
+                    *sc += lc * v;
+                }
+            }
         }
-        [0, 1, 2].map(|c| s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c]))
+        [0, 1, 2].map(|c| {
+            s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c])
+                + s.specular[c] as f64 * sp[c]
+        })
     };
     let pixels = (0..g.samples.len() / spp.max(1))
         .into_par_iter()

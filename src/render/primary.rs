@@ -10,6 +10,7 @@ use crate::embree::{Ray, Scene as EmbreeScene};
 use crate::rng;
 use crate::scene::{Mesh, Scene};
 use crate::shadows::Receiver;
+use crate::specular::Gloss;
 
 /// The receiver offset of a scene: 1e-5 of its bounding-box diagonal, the same for both
 /// shadow methods (light-model.md). At a point whose largest coordinate is |x|, it is raised
@@ -41,8 +42,10 @@ pub struct Surface {
     pub point: DVec3,
     /// Geometric normal, facing the viewer.
     pub ng: DVec3,
-    /// Diffuse albedo.
+    /// Diffuse albedo (the texture's value here, where the mesh has one).
     pub albedo: [f32; 3],
+    /// Specular colour ks of the glossy lobe (0: none; the lobe is in `receiver.gloss`).
+    pub specular: [f32; 3],
 }
 
 /// Primary visibility of every pixel sample.
@@ -161,15 +164,22 @@ pub fn trace(
                     }
                     let i = base + j;
                     let x = point + offset_at(offset, rel) * ng;
+                    let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
+                        Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
+                    } else {
+                        Gloss::NONE
+                    };
                     row[i] = Some(Surface {
                         receiver: Receiver {
                             x,
                             n,
                             key: (y as u64 * w as u64) * spp as u64 + i as u64,
+                            gloss,
                         },
                         point,
                         ng,
                         albedo: mesh.albedo_at(tri, u, v),
+                        specular: mesh.specular,
                     });
                 }
             }

@@ -11,6 +11,7 @@ use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
 use crate::rob::{Brute, Occluders, QueryCounters, Rob, VisibleSet};
 use crate::scene::{Mesh, Scene};
+use crate::specular::SpecularKernel;
 use glam::DVec3;
 
 /// Receivers per parallel work item: large enough to amortise scheduling, small enough to
@@ -131,6 +132,7 @@ impl<'a> AnalyticLights<'a> {
         let t = Instant::now();
         let geoms: Vec<LightGeometry> = self.lights.iter().map(LightGeometry::of).collect();
         let mut irradiance = vec![0.0; receivers.len() * nl];
+        let mut specular = vec![0.0; receivers.len() * nl];
         let mut fraction = vec![0.0; receivers.len() * nl];
         let mut intervals = keep_intervals.then(|| vec![Vec::new(); receivers.len() * nl]);
         let counters = {
@@ -141,15 +143,17 @@ impl<'a> AnalyticLights<'a> {
             receivers
                 .par_chunks(CHUNK)
                 .zip(irradiance.par_chunks_mut(CHUNK * nl.max(1)))
+                .zip(specular.par_chunks_mut(CHUNK * nl.max(1)))
                 .zip(fraction.par_chunks_mut(CHUNK * nl.max(1)))
                 .zip(iv_chunks.par_iter_mut())
-                .map_init(Vec::new, |scratch, (((rs, e), f), ivs)| {
+                .map_init(Vec::new, |scratch, ((((rs, e), sp), f), ivs)| {
                     let mut c = QueryCounters::default();
                     for (i, r) in rs.iter().enumerate() {
                         for (li, (light, geom)) in self.lights.iter().zip(&geoms).enumerate() {
                             self.visible(li, r.x, scratch, &mut c);
-                            let k = Kernel::with_geometry(geom, r.x, r.n);
-                            e[i * nl + li] = light.intensity * k.integral_over(scratch);
+                            let (ei, si) = evaluate(light, geom, r, scratch);
+                            e[i * nl + li] = ei;
+                            sp[i * nl + li] = si;
                             f[i * nl + li] = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
                             if let Some(ivs) = ivs.as_deref_mut() {
                                 ivs[i * nl + li] = scratch.clone();
@@ -166,6 +170,7 @@ impl<'a> AnalyticLights<'a> {
         ShadowResult {
             lights: nl,
             irradiance,
+            specular,
             visible_fraction: fraction,
             intervals,
             stats: ShadowStats {
@@ -181,6 +186,25 @@ impl<'a> AnalyticLights<'a> {
             },
         }
     }
+}
+
+/// E and S (the diffuse irradiance and the glossy term) of receiver `r` from one light,
+/// from the light's visible intervals at r (before the horizon clip, which both integrals
+/// apply): the per-(receiver, light) evaluation of every analytic loop.
+#[inline]
+pub fn evaluate(
+    light: &LinearLight,
+    geom: &LightGeometry,
+    r: &Receiver,
+    visible: &[[f64; 2]],
+) -> (f64, f64) {
+    let e = light.intensity * Kernel::with_geometry(geom, r.x, r.n).integral_over(visible);
+    let s = if r.gloss.is_active() {
+        light.intensity * SpecularKernel::new(geom, r.x, r.n, r.gloss).integral_over(visible)
+    } else {
+        0.0
+    };
+    (e, s)
 }
 
 /// Bounds of the receiver points.
@@ -255,17 +279,20 @@ pub fn unoccluded(lights: &[LinearLight], receivers: &[Receiver]) -> ShadowResul
     let t = Instant::now();
     let geoms: Vec<LightGeometry> = lights.iter().map(LightGeometry::of).collect();
     let mut irradiance = vec![0.0; receivers.len() * nl];
+    let mut specular = vec![0.0; receivers.len() * nl];
     irradiance
         .par_chunks_mut(nl.max(1))
+        .zip(specular.par_chunks_mut(nl.max(1)))
         .zip(receivers.par_iter())
-        .for_each(|(e, r)| {
+        .for_each(|((e, s), r)| {
             for (li, (l, g)) in lights.iter().zip(&geoms).enumerate() {
-                e[li] = l.intensity * Kernel::with_geometry(g, r.x, r.n).integral(0.0, 1.0);
+                (e[li], s[li]) = evaluate(l, g, r, &[[0.0, 1.0]]);
             }
         });
     ShadowResult {
         lights: nl,
         irradiance,
+        specular,
         visible_fraction: vec![1.0; receivers.len() * nl],
         intervals: None,
         stats: ShadowStats {

@@ -9,6 +9,7 @@ use glam::DVec3;
 
 use crate::rob::{BuildStats, QueryCounters, RobOptions};
 use crate::scene::Sampling;
+use crate::specular::Gloss;
 
 /// A receiver point: the surface point already moved off its surface by the receiver
 /// offset, its unit normal (the side the horizon clip keeps), and the key that seeds its
@@ -21,6 +22,9 @@ pub struct Receiver {
     pub n: DVec3,
     /// Random-number key.
     pub key: u64,
+    /// The glossy lobe (mirror direction of the view, exponent), `Gloss::NONE` for a
+    /// purely diffuse receiver: both methods integrate it over the same visible light.
+    pub gloss: Gloss,
 }
 
 /// Which candidate-selection structure the analytic method clips against.
@@ -159,6 +163,10 @@ pub struct ShadowResult {
     pub lights: usize,
     /// E(x) for each receiver and light (I0 times the integral; no colour, no albedo).
     pub irradiance: Vec<f64>,
+    /// S(x), the glossy term of each receiver and light (I0 times the integral of the
+    /// irradiance integrand times the receiver's normalised lobe, `specular`); 0 for a
+    /// diffuse receiver. Radiance adds ks * colour * S.
+    pub specular: Vec<f64>,
     /// Visible part of the light's length (analytic: ignoring the horizon clip; sampled:
     /// the fraction of samples that see the receiver among those above its horizon).
     pub visible_fraction: Vec<f64>,

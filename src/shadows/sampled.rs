@@ -39,6 +39,8 @@ pub fn sample_param(sampling: Sampling, key: u64, li: usize, k: u32, n: u32) -> 
 struct Pending {
     slot: u32,
     contrib: f64,
+    /// The glossy term's contribution: `contrib` times the receiver's lobe.
+    spec: f64,
 }
 
 /// E_N and the visible fraction for every receiver and light.
@@ -70,12 +72,14 @@ pub fn shade_at(
     let n = samples.max(1);
     let t = Instant::now();
     let mut irradiance = vec![0.0; receivers.len() * nl];
+    let mut specular = vec![0.0; receivers.len() * nl];
     let mut fraction = vec![0.0; receivers.len() * nl];
     // Receivers per work item, so that one item fills about one stream.
     let per_item = (STREAM / (n as usize * nl.max(1))).max(1);
     let rays: u64 = receivers
         .par_chunks(per_item)
         .zip(irradiance.par_chunks_mut(per_item * nl.max(1)))
+        .zip(specular.par_chunks_mut(per_item * nl.max(1)))
         .zip(fraction.par_chunks_mut(per_item * nl.max(1)))
         .enumerate()
         .map_init(
@@ -86,7 +90,7 @@ pub fn shade_at(
                     Vec::<(u32, u32)>::new(),
                 )
             },
-            |(rays, pend, counts), (item, ((rs, e), f))| {
+            |(rays, pend, counts), (item, (((rs, e), sp), f))| {
                 rays.clear();
                 pend.clear();
                 counts.clear();
@@ -113,12 +117,22 @@ pub fn shade_at(
                             };
                             counts[slot as usize].0 += 1;
                             let contrib = scale * f * cos_d / (d2 * d);
+                            // The same BRDF as the analytic side, at the sample's direction.
+                            let spec = if r.gloss.is_active() {
+                                contrib * r.gloss.lobe(w / d)
+                            } else {
+                                0.0
+                            };
                             let dir = (p - r.x).as_vec3().to_array();
                             let Ok(ray) = ShadowRay::try_new(org, dir, 0.0, 1.0) else {
                                 continue;
                             };
                             rays.push(ray);
-                            pend.push(Pending { slot, contrib });
+                            pend.push(Pending {
+                                slot,
+                                contrib,
+                                spec,
+                            });
                         }
                     }
                 }
@@ -129,6 +143,7 @@ pub fn shade_at(
                 for (ray, p) in rays.iter().zip(pend.iter()) {
                     if !ray.is_occluded() {
                         e[p.slot as usize] += p.contrib;
+                        sp[p.slot as usize] += p.spec;
                         counts[p.slot as usize].1 += 1;
                     }
                 }
@@ -146,6 +161,7 @@ pub fn shade_at(
     ShadowResult {
         lights: nl,
         irradiance,
+        specular,
         visible_fraction: fraction,
         intervals: None,
         stats: ShadowStats {

@@ -222,6 +222,7 @@ fn vs_sampled(
             x,
             n,
             key: i as u64,
+            gloss: crate::specular::Gloss::NONE,
         })
         .collect();
     let lights = [light.clone()];
