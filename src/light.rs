@@ -53,9 +53,28 @@ pub struct LinearLight {
     pub intensity: f64,
     /// Emission profile.
     pub emission: Emission,
+    /// Display radius: the lamp is drawn as an emissive capsule of this radius around the
+    /// segment, in primary visibility only (it casts and receives no shadow); 0 draws
+    /// nothing. Default `DEFAULT_LAMP_RADIUS` times the length.
+    pub radius: f64,
 }
 
+/// Default display radius of a lamp, as a fraction of its length.
+pub const DEFAULT_LAMP_RADIUS: f64 = 0.01;
+
 impl LinearLight {
+    /// The radiance a camera ray sees on the lamp: that of a Lambertian cylinder of the
+    /// display radius rho that emits the light's intensity, I0 = 2 rho Le (light-model.md),
+    /// so Le = I0 / (2 rho), times the colour (for an isotropic light, the same display
+    /// radiance by convention). Zero where the lamp is not drawn.
+    pub fn lamp_radiance(&self) -> [f64; 3] {
+        if self.radius > 0.0 {
+            self.color.map(|c| c * self.intensity / (2.0 * self.radius))
+        } else {
+            [0.0; 3]
+        }
+    }
+
     /// A validated light: finite endpoints at a distance that defines an axis, finite
     /// non-negative colour and intensity.
     pub fn new(
@@ -97,6 +116,7 @@ impl LinearLight {
             color,
             intensity,
             emission,
+            radius: DEFAULT_LAMP_RADIUS * len,
         })
     }
 

@@ -329,3 +329,29 @@ fn missing_texture_is_one_warning_and_kd() {
     assert!(s.meshes[0].texture.is_none());
     assert_eq!(radiance_at(&s, 0.3, 0.3), [0.25, 0.5, 0.75]);
 }
+
+/// Cornell-style emission (Ke) in an MTL is not silently dropped: one warning that names
+/// the mesh (the OBJ group) and its material.
+#[test]
+fn mtl_emission_is_a_warning_naming_the_mesh() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("box.obj"),
+        "mtllib box.mtl\no ceilingLight\nv 0 0 1\nv 1 0 1\nv 1 1 1\nusemtl light\nf 1 2 3\n\
+         o floor\nv 0 0 0\nv 1 0 0\nv 1 1 0\nusemtl white\nf 4 5 6\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.path().join("box.mtl"),
+        "newmtl light\nKd 0.78 0.78 0.78\nKe 17 12 4\nnewmtl white\nKd 0.7 0.7 0.7\n",
+    )
+    .unwrap();
+    let (_, w) = load(d.path(), &format!("{CAMERA}[[mesh]]\nobj = \"box.obj\"\n"));
+    let ke: Vec<&String> = w.iter().filter(|w| w.contains("Ke")).collect();
+    assert_eq!(ke.len(), 1, "{w:?}");
+    assert!(
+        ke[0].contains("ceilingLight") && ke[0].contains("light"),
+        "{ke:?}"
+    );
+    assert!(!ke[0].contains("floor"), "{ke:?}");
+}

@@ -504,6 +504,95 @@ impl SceneBuilder {
         Ok(geom_id)
     }
 
+    /// Adds a capsule (a round linear curve of one segment from `a` to `b` with radius
+    /// `radius`, spherical at both ends: `RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE` without a
+    /// flags buffer, so that the lone segment has no neighbours) with geometry mask `mask`,
+    /// and returns its geometry ID. With `LAMP_MASK` it is seen by primary rays (mask all
+    /// ones) and by no shadow ray (`SHADOW_RAY_MASK`).
+    pub fn add_capsule(
+        &mut self,
+        a: [f32; 3],
+        b: [f32; 3],
+        radius: f32,
+        mask: u32,
+    ) -> Result<u32, EmbreeError> {
+        if !a.iter().chain(&b).all(|c| c.is_finite()) || !(radius.is_finite() && radius > 0.0) {
+            return Err(EmbreeError::InvalidInput(
+                "a capsule needs finite endpoints and a finite radius > 0".into(),
+            ));
+        }
+        let device = &self.scene.device.inner;
+        // SAFETY: the device handle is valid.
+        let geometry =
+            unsafe { sys::rtcNewGeometry(device.raw, sys::RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE) };
+        device.check("rtcNewGeometry(round linear curve)")?;
+        if geometry.is_null() {
+            return Err(EmbreeError::Device {
+                call: "rtcNewGeometry",
+                code: ErrorCode::Unknown,
+                message: "returned NULL".into(),
+            });
+        }
+        let geometry = GeometryGuard(geometry);
+        let vertices: [[f32; 4]; 2] = [[a[0], a[1], a[2], radius], [b[0], b[1], b[2], radius]];
+        let index: [u32; 1] = [0];
+        // SAFETY: `geometry` is a valid curve geometry; slot 0 of the vertex buffer with
+        // FLOAT4 (x, y, z, radius) and a 16-byte stride, and an index buffer of UINT (the
+        // first vertex of each segment) with a 4-byte stride, are the layouts Embree documents
+        // for linear curves.
+        let vertex_ptr = unsafe {
+            sys::rtcSetNewGeometryBuffer(
+                geometry.0,
+                sys::RTC_BUFFER_TYPE_VERTEX,
+                0,
+                sys::RTC_FORMAT_FLOAT4,
+                std::mem::size_of::<[f32; 4]>(),
+                vertices.len(),
+            )
+        };
+        device.check("rtcSetNewGeometryBuffer(curve vertex)")?;
+        // SAFETY: as above.
+        let index_ptr = unsafe {
+            sys::rtcSetNewGeometryBuffer(
+                geometry.0,
+                sys::RTC_BUFFER_TYPE_INDEX,
+                0,
+                sys::RTC_FORMAT_UINT,
+                std::mem::size_of::<u32>(),
+                index.len(),
+            )
+        };
+        device.check("rtcSetNewGeometryBuffer(curve index)")?;
+        if vertex_ptr.is_null() || index_ptr.is_null() {
+            return Err(EmbreeError::Device {
+                call: "rtcSetNewGeometryBuffer",
+                code: ErrorCode::OutOfMemory,
+                message: "returned NULL".into(),
+            });
+        }
+        // SAFETY: Embree allocated the byte lengths copied here at each pointer (non-NULL,
+        // 16-byte aligned), and its fresh buffers cannot overlap the local arrays.
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                vertices.as_ptr(),
+                vertex_ptr as *mut [f32; 4],
+                vertices.len(),
+            );
+            std::ptr::copy_nonoverlapping(index.as_ptr(), index_ptr as *mut u32, index.len());
+            sys::rtcSetGeometryMask(geometry.0, mask);
+        }
+        device.check("rtcSetGeometryMask")?;
+        // SAFETY: a valid geometry whose buffers are set and filled.
+        unsafe { sys::rtcCommitGeometry(geometry.0) };
+        device.check("rtcCommitGeometry")?;
+        // SAFETY: valid scene and committed geometry of the same device; the scene takes its
+        // own reference.
+        let geom_id = unsafe { sys::rtcAttachGeometry(self.scene.raw, geometry.0) };
+        device.check("rtcAttachGeometry")?;
+        self.geometry_count += 1;
+        Ok(geom_id)
+    }
+
     /// Builds the BVH and returns the queryable scene.
     pub fn commit(self) -> Result<Scene, EmbreeError> {
         let mut flags = sys::RTC_SCENE_FLAG_NONE;
@@ -598,6 +687,14 @@ impl Ray {
     }
 }
 
+/// Geometry mask of lamps (`SceneBuilder::add_capsule`): bit 1. Triangle meshes keep
+/// Embree's default geometry mask, all ones.
+pub const LAMP_MASK: u32 = 1 << 1;
+/// Ray mask of every shadow ray (`ShadowRay`): bit 0 only, so that shadow rays meet the
+/// triangles (mask all ones) and never a lamp (`LAMP_MASK`): a lamp casts no shadow, as the
+/// light model states. Primary rays (`Ray`) keep the mask all ones and see both.
+pub const SHADOW_RAY_MASK: u32 = 1 << 0;
+
 /// The closest hit of a ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
@@ -665,7 +762,9 @@ impl ShadowRay {
         tfar: f32,
     ) -> Result<ShadowRay, EmbreeError> {
         validate_ray(&org, &dir, tnear, tfar)?;
-        Ok(ShadowRay(Ray::new(org, dir, tnear, tfar).to_raw()))
+        let mut raw = Ray::new(org, dir, tnear, tfar).to_raw();
+        raw.mask = SHADOW_RAY_MASK;
+        Ok(ShadowRay(raw))
     }
 
     /// Whether the last [`Scene::occluded_stream`] call found an occluder (Embree sets `tfar`

@@ -23,7 +23,7 @@ pub use primary::GBuffer;
 pub struct Prepared {
     /// The committed Embree scene.
     pub embree: embree::Scene,
-    /// Scene mesh of each Embree geometry ID.
+    /// Scene mesh of each Embree geometry ID; `meshes.len() + l` for the lamp of light l.
     pub geom_mesh: Vec<usize>,
     /// Seconds to build it.
     pub build_s: f64,
@@ -47,6 +47,19 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
             geom_mesh.resize(g + 1, usize::MAX);
         }
         geom_mesh[g] = i;
+    }
+    // The lamps: capsules seen by primary rays only (embree::LAMP_MASK).
+    for (li, l) in scene.lights.iter().enumerate() {
+        let r = l.radius as f32;
+        if !(r > 0.0 && r.is_finite()) {
+            continue;
+        }
+        let rel = |p: glam::DVec3| (p - scene.origin).as_vec3().to_array();
+        let g = b.add_capsule(rel(l.a), rel(l.b), r, embree::LAMP_MASK)? as usize;
+        if geom_mesh.len() <= g {
+            geom_mesh.resize(g + 1, usize::MAX);
+        }
+        geom_mesh[g] = scene.meshes.len() + li;
     }
     let embree = b.commit()?;
     Ok(Prepared {
@@ -125,7 +138,10 @@ pub fn shade(
     let bg = scene.render.background.map(|c| c as f64);
     let radiance = |si: usize| -> [f64; 3] {
         let Some(s) = &g.samples[si] else {
-            return bg;
+            return match g.lamps.get(si) {
+                Some(&l) if l > 0 => scene.lights[l as usize - 1].lamp_radiance(),
+                _ => bg,
+            };
         };
         let ri = receiver_of[si];
         if ri == u32::MAX {

@@ -59,6 +59,9 @@ pub struct GBuffer {
     pub spp: u32,
     /// `[(y * width + x) * spp + k]`: the surface seen by sample k of pixel (x, y).
     pub samples: Vec<Option<Surface>>,
+    /// Per sample like `samples`: 1 + the light whose lamp the sample sees, or 0 (a
+    /// surface or the background).
+    pub lamps: Vec<u32>,
 }
 
 impl GBuffer {
@@ -112,12 +115,14 @@ pub fn trace(
     let offset = receiver_offset(scene);
     let row_len = (w * spp) as usize;
     let mut samples = vec![None; row_len * h as usize];
+    let mut lamps = vec![0u32; row_len * h as usize];
     let origin = scene.origin;
     let eye = (cam.eye() - origin).as_vec3().to_array();
     samples
         .par_chunks_mut(row_len)
+        .zip(lamps.par_chunks_mut(row_len))
         .enumerate()
-        .for_each(|(y, row)| {
+        .for_each(|(y, (row, lamp_row))| {
             let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
             let mut dirs = [DVec3::ZERO; 16];
             for base in (0..row_len).step_by(16) {
@@ -134,7 +139,13 @@ pub fn trace(
                 let hits = embree.intersect16(&rays[..count]);
                 for j in 0..count {
                     let Some(hit) = hits[j] else { continue };
-                    let mesh: &Mesh = &scene.meshes[geom_mesh[hit.geom_id as usize]];
+                    let gm = geom_mesh[hit.geom_id as usize];
+                    if gm >= scene.meshes.len() {
+                        // A lamp: emitted radiance only, no receiver.
+                        lamp_row[base + j] = (gm - scene.meshes.len() + 1) as u32;
+                        continue;
+                    }
+                    let mesh: &Mesh = &scene.meshes[gm];
                     let tri = hit.prim_id as usize;
                     let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
                     let (u, v) = (hit.u as f64, hit.v as f64);
@@ -190,5 +201,6 @@ pub fn trace(
         height: h,
         spp,
         samples,
+        lamps,
     }
 }

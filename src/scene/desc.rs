@@ -59,6 +59,8 @@ pub struct LightDesc {
     pub intensity: Option<Spanned<f64>>,
     /// Emission profile, default isotropic.
     pub emission: Option<Emission>,
+    /// Display radius of the lamp, >= 0 (0: not drawn), default 1% of the length.
+    pub radius: Option<Spanned<f64>>,
 }
 
 /// One `[[mesh]]`.

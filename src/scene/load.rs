@@ -512,7 +512,7 @@ fn light(cx: &Cx, i: usize, desc: &Spanned<LightDesc>) -> Result<LinearLight, Sc
     let color = l.color.as_ref().map_or([1.0; 3], |c| *c.get_ref());
     let intensity = l.intensity.as_ref().map_or(1.0, |v| *v.get_ref());
     let emission = l.emission.unwrap_or(Emission::Isotropic);
-    LinearLight::new(a, b, color, intensity, emission).map_err(|e| {
+    let mut light = LinearLight::new(a, b, color, intensity, emission).map_err(|e| {
         let span = match &e {
             LightError::NonFinite { what: "endpoint" } if !a.is_finite() => l.a.span(),
             LightError::NonFinite { what: "endpoint" } => l.b.span(),
@@ -525,7 +525,19 @@ fn light(cx: &Cx, i: usize, desc: &Spanned<LightDesc>) -> Result<LinearLight, Sc
             LightError::ZeroLength { .. } => l.b.span(),
         };
         cx.err(Some(span), Some(ctx.clone()), ErrorKind::Light(e))
-    })
+    })?;
+    if let Some(r) = &l.radius {
+        let v = *r.get_ref();
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(cx.invalid(
+                r.span(),
+                &ctx,
+                format!("radius = {v}: expected a finite display radius >= 0 (0: lamp not drawn)"),
+            ));
+        }
+        light.radius = v;
+    }
+    Ok(light)
 }
 
 /// Geometry before placement.
