@@ -368,11 +368,23 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         indicatif::ProgressBar::new(sc.camera.height as u64)
     };
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} rows")
+        indicatif::ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    bar.set_message("primary rays");
-    let (frame, mut report) = render::render(&sc, &method, sc.render.spp, &|n| bar.inc(n))?;
+    // One bar over the whole render: each stage sets its message and length.
+    let stage_now = std::sync::Mutex::new(None);
+    let (frame, mut report) =
+        render::render_staged(&sc, &method, sc.render.spp, &|stage, done, total| {
+            if let Ok(mut cur) = stage_now.lock() {
+                if *cur != Some(stage) {
+                    *cur = Some(stage);
+                    bar.set_message(stage.describe());
+                    bar.set_length(total);
+                    bar.set_position(0);
+                }
+                bar.set_position(done.max(bar.position()));
+            }
+        })?;
     bar.finish_and_clear();
     let t = Instant::now();
     frame.write(&a.output, a.exposure)?;

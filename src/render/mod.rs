@@ -69,6 +69,87 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
     })
 }
 
+/// A phase of a render, for progress reports: `(stage, done, total)` in the stage's own
+/// units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Primary rays, in image rows.
+    Primary,
+    /// Building the shadow structures (0 of 1, then 1 of 1).
+    ShadowBuild,
+    /// The shadow pass, in receivers.
+    Shadows,
+    /// Shading, in pixels (0 of 1, then 1 of 1).
+    Shading,
+}
+
+impl Stage {
+    /// The stage in words, for a progress bar.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Stage::Primary => "primary rays (rows)",
+            Stage::ShadowBuild => "shadow buffer build",
+            Stage::Shadows => "shadows (receivers)",
+            Stage::Shading => "shading",
+        }
+    }
+}
+
+/// Receivers per batch of a shadow pass with progress: enough to keep every thread busy,
+/// few enough batches (about 100 on a 640 x 480 image) for a smooth bar.
+const PROGRESS_BATCH: usize = 4096;
+
+/// `shadow_pass`, reporting progress: the structures are built first (one `ShadowBuild`
+/// step), then the receivers are shaded in batches (`Shadows`). Each receiver's result does
+/// not depend on the batching, so the output is the same as `shadow_pass`'s, bit for bit.
+pub fn shadow_pass_with_progress(
+    scene: &Scene,
+    prepared: &Prepared,
+    receivers: &[crate::shadows::Receiver],
+    method: &Method,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<ShadowResult, RenderError> {
+    let total = receivers.len() as u64;
+    if receivers.is_empty() {
+        return shadow_pass(scene, prepared, receivers, method);
+    }
+    let mut out = ShadowResult::default();
+    let mut done = 0;
+    match method {
+        Method::Analytic { accel, opts } => {
+            progress(Stage::ShadowBuild, 0, 1);
+            let occ: Vec<Occluders> = scene
+                .lights
+                .iter()
+                .map(|l| analytic::occluders_for(scene, l, receivers))
+                .collect();
+            let lights = analytic::AnalyticLights::build_each(
+                &scene.lights,
+                &occ,
+                *accel,
+                opts,
+                Some(receivers),
+            )?;
+            progress(Stage::ShadowBuild, 1, 1);
+            progress(Stage::Shadows, 0, total);
+            for b in receivers.chunks(PROGRESS_BATCH) {
+                out.append(lights.shade(b, false));
+                done += b.len() as u64;
+                progress(Stage::Shadows, done, total);
+            }
+        }
+        _ => {
+            progress(Stage::Shadows, 0, total);
+            for b in receivers.chunks(PROGRESS_BATCH) {
+                out.append(shadow_pass(scene, prepared, b, method)?);
+                done += b.len() as u64;
+                progress(Stage::Shadows, done, total);
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The shadow method that render settings describe.
 pub fn method_of(settings: &RenderSettings, accel: Accel, opts: AccelOptions) -> Method {
     match settings.shadows {
@@ -299,23 +380,51 @@ pub enum RenderError {
 }
 
 /// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
-/// number of rows finished, then with the number of receivers shadowed.
+/// number of rows finished by the primary pass (see `render_staged` for the whole render).
 pub fn render(
     scene: &Scene,
     method: &Method,
     spp: u32,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    let last = std::sync::atomic::AtomicU64::new(0);
+    render_staged(scene, method, spp, &|stage, done, _| {
+        if stage == Stage::Primary {
+            let before = last.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+            if done > before {
+                progress(done - before);
+            }
+        }
+    })
+}
+
+/// `render`, reporting progress over the whole render: `progress(stage, done, total)` for
+/// the primary rays (rows), the shadow structures' build, the shadow pass (receivers) and
+/// the shading, in that order.
+pub fn render_staged(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
     let prepared = prepare(scene)?;
     let t = Instant::now();
-    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, progress);
+    let rows = scene.camera.height as u64;
+    let done_rows = std::sync::atomic::AtomicU64::new(0);
+    progress(Stage::Primary, 0, rows);
+    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, &|n| {
+        let d = done_rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+        progress(Stage::Primary, d, rows);
+    });
     let primary_s = t.elapsed().as_secs_f64();
     let (receivers, index) = g.receivers();
     let t = Instant::now();
-    let shadows = shadow_pass(scene, &prepared, &receivers, method)?;
+    let shadows = shadow_pass_with_progress(scene, &prepared, &receivers, method, progress)?;
     let shadow_total = t.elapsed().as_secs_f64();
     let t = Instant::now();
+    progress(Stage::Shading, 0, 1);
     let frame = shade(scene, &g, &index, &shadows);
+    progress(Stage::Shading, 1, 1);
     let shading_s = t.elapsed().as_secs_f64();
     let report = RenderReport {
         timings: Timings {

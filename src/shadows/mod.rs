@@ -176,6 +176,27 @@ pub struct ShadowResult {
     pub stats: ShadowStats,
 }
 
+impl ShadowResult {
+    /// Appends the result of the next receivers (the same lights) to this one: the arrays
+    /// are concatenated, the work summed; the build statistics are kept from the first.
+    pub fn append(&mut self, next: ShadowResult) {
+        if self.irradiance.is_empty() && self.stats.builds.is_empty() {
+            *self = next;
+            return;
+        }
+        self.irradiance.extend(next.irradiance);
+        self.specular.extend(next.specular);
+        self.visible_fraction.extend(next.visible_fraction);
+        match (&mut self.intervals, next.intervals) {
+            (Some(a), Some(b)) => a.extend(b),
+            (a, _) => *a = None,
+        }
+        self.stats.query_s += next.stats.query_s;
+        self.stats.counters += next.stats.counters;
+        self.stats.rays += next.stats.rays;
+    }
+}
+
 /// What the shadow pass did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ShadowStats {
