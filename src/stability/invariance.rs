@@ -28,6 +28,8 @@ pub fn transformed(s: &Scene, t: DVec3, k: f64) -> Scene {
         l.a = l.a * k + t;
         l.b = l.b * k + t;
         l.intensity *= k;
+        // The drawn lamp scales with the scene (its radiance I0 / (2 radius) is then kept).
+        l.radius *= k;
     }
     o.camera.eye = s.camera.eye * k + t;
     o.camera.look_at = s.camera.look_at * k + t;
