@@ -516,7 +516,8 @@ impl SceneBuilder {
         radius: f32,
         mask: u32,
     ) -> Result<u32, EmbreeError> {
-        if !a.iter().chain(&b).all(|c| c.is_finite()) || !(radius.is_finite() && radius > 0.0) {
+        let finite = a.iter().chain(&b).all(|c| c.is_finite());
+        if !(finite && radius.is_finite() && radius > 0.0) {
             return Err(EmbreeError::InvalidInput(
                 "a capsule needs finite endpoints and a finite radius > 0".into(),
             ));
