@@ -206,6 +206,10 @@ impl SpecularKernel {
         let width = (h * (b - a) / (h * h + a * b)).atan();
         let tube = self.k_emission() == Emission::Tube;
         let m = self.gloss.exponent;
+        // An integer exponent (every MTL Ns we have seen, and the README's examples) is
+        // raised by repeated squaring, several times cheaper than powf; its rounding, a few
+        // ulps times log2(m), is far below the 1e-9 bound.
+        let mi = (m == m.round() && m <= i32::MAX as f64).then_some(m as i32);
         let (n_h, n_u, r_h, r_u) = (self.n_h, self.k.b_n, self.r_h, self.b_r);
         let f = |theta: f64| -> f64 {
             let (st, ct) = theta.sin_cos();
@@ -218,7 +222,11 @@ impl SpecularKernel {
             let cos_n = (n_h * c + n_u * s).max(0.0);
             let cos_r = (r_h * c + r_u * s).max(0.0);
             let e = if tube { c } else { 1.0 };
-            e * cos_n * cos_r.powf(m)
+            let lobe = match mi {
+                Some(k) => cos_r.powi(k),
+                None => cos_r.powf(m),
+            };
+            e * cos_n * lobe
         };
         phong_norm(m) * adaptive_gk15(&f, lo, width) / h
     }
