@@ -26,6 +26,7 @@ fn all_at_once(s: &common::Setup, accel: Accel, opts: &AccelOptions) -> ShadowRe
 /// same order (`same_runs`).
 fn assert_same(a: &ShadowResult, b: &ShadowResult, same_runs: bool, what: &str) {
     assert_eq!(a.irradiance, b.irradiance, "{what}: irradiance");
+    assert_eq!(a.specular, b.specular, "{what}: specular");
     assert_eq!(
         a.visible_fraction, b.visible_fraction,
         "{what}: visible fraction"
@@ -53,8 +54,16 @@ fn streamed_equals_all_lights_at_once() {
             "{name}: no penumbra, the test proves little"
         );
         for budget in [0, 4096, 1 << 20, usize::MAX] {
-            let st = shade_streamed_within(&s.scene, &s.receivers, Accel::Rob, &opts, true, budget)
-                .unwrap();
+            let st = shade_streamed_within(
+                &s.scene,
+                &s.receivers,
+                Accel::Rob,
+                &opts,
+                true,
+                budget,
+                &|_, _| {},
+            )
+            .unwrap();
             let groups: Vec<usize> = st.stats.builds.iter().flatten().map(|b| b.groups).collect();
             let one_range = groups.iter().all(|&g| g == 1);
             assert_same(&whole, &st, one_range, &format!("{name} budget {budget}"));
@@ -68,7 +77,9 @@ fn streamed_equals_all_lights_at_once() {
         // The other clippers stream light by light too.
         for accel in [Accel::LightBuffer, Accel::Brute] {
             let a = all_at_once(&s, accel, &opts);
-            let b = shade_streamed_within(&s.scene, &s.receivers, accel, &opts, true, 0).unwrap();
+            let b =
+                shade_streamed_within(&s.scene, &s.receivers, accel, &opts, true, 0, &|_, _| {})
+                    .unwrap();
             assert_same(&a, &b, true, &format!("{name} {accel:?}"));
         }
     }

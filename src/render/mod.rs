@@ -22,7 +22,7 @@ pub use primary::GBuffer;
 pub struct Prepared {
     /// The committed Embree scene.
     pub embree: embree::Scene,
-    /// Scene mesh of each Embree geometry ID.
+    /// Scene mesh of each Embree geometry ID; `meshes.len() + l` for the lamp of light l.
     pub geom_mesh: Vec<usize>,
     /// Seconds to build it.
     pub build_s: f64,
@@ -47,12 +47,98 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
         }
         geom_mesh[g] = i;
     }
+    // The lamps: capsules seen by primary rays only (embree::LAMP_MASK).
+    for (li, l) in scene.lights.iter().enumerate() {
+        let r = l.radius as f32;
+        if !(r > 0.0 && r.is_finite()) {
+            continue;
+        }
+        let rel = |p: glam::DVec3| (p - scene.origin).as_vec3().to_array();
+        let g = b.add_capsule(rel(l.a), rel(l.b), r, embree::LAMP_MASK)? as usize;
+        if geom_mesh.len() <= g {
+            geom_mesh.resize(g + 1, usize::MAX);
+        }
+        geom_mesh[g] = scene.meshes.len() + li;
+    }
     let embree = b.commit()?;
     Ok(Prepared {
         embree,
         geom_mesh,
         build_s: t.elapsed().as_secs_f64(),
     })
+}
+
+/// A phase of a render, for progress reports: `(stage, done, total)` in the stage's own
+/// units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Primary rays, in image rows.
+    Primary,
+    /// Building the shadow structures (0 of 1, then 1 of 1); unused by analytic shadows,
+    /// whose builds are streamed inside the shadow pass.
+    ShadowBuild,
+    /// The shadow pass, in receivers (analytic: in receiver-light pairs, builds included).
+    Shadows,
+    /// Shading, in pixels (0 of 1, then 1 of 1).
+    Shading,
+}
+
+impl Stage {
+    /// The stage in words, for a progress bar.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Stage::Primary => "primary rays (rows)",
+            Stage::ShadowBuild => "shadow buffer build",
+            Stage::Shadows => "shadows (receivers)",
+            Stage::Shading => "shading",
+        }
+    }
+}
+
+/// Receivers per batch of a shadow pass with progress: enough to keep every thread busy,
+/// few enough batches (about 100 on a 640 x 480 image) for a smooth bar.
+const PROGRESS_BATCH: usize = 4096;
+
+/// `shadow_pass`, reporting progress: the structures are built first (one `ShadowBuild`
+/// step), then the receivers are shaded in batches (`Shadows`). Each receiver's result does
+/// not depend on the batching, so the output is the same as `shadow_pass`'s, bit for bit.
+pub fn shadow_pass_with_progress(
+    scene: &Scene,
+    prepared: &Prepared,
+    receivers: &[crate::shadows::Receiver],
+    method: &Method,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<ShadowResult, RenderError> {
+    let total = receivers.len() as u64;
+    if receivers.is_empty() {
+        return shadow_pass(scene, prepared, receivers, method);
+    }
+    let mut out = ShadowResult::default();
+    let mut done = 0;
+    match method {
+        Method::Analytic { accel, opts } => {
+            // Lights are streamed (each built, queried and freed in turn), so the builds
+            // are part of the shadow stage, which counts receiver-light pairs.
+            return Ok(analytic::shade_streamed_within(
+                scene,
+                receivers,
+                *accel,
+                opts,
+                false,
+                analytic::CELL_BUDGET_BYTES,
+                &|d, t| progress(Stage::Shadows, d, t),
+            )?);
+        }
+        _ => {
+            progress(Stage::Shadows, 0, total);
+            for b in receivers.chunks(PROGRESS_BATCH) {
+                out.append(shadow_pass(scene, prepared, b, method)?);
+                done += b.len() as u64;
+                progress(Stage::Shadows, done, total);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The shadow method that render settings describe.
@@ -90,8 +176,9 @@ pub fn shadow_pass(
     })
 }
 
-/// Lambert shading: radiance = albedo / pi * sum over lights of colour * E, plus albedo *
-/// ambient; averaged over each pixel's samples; misses see the background.
+/// Shading: radiance = albedo / pi * sum over lights of colour * E, plus ks * sum over
+/// lights of colour * S (the normalised Phong lobe, `specular`), plus albedo * ambient;
+/// averaged over each pixel's samples; misses see the background.
 pub fn shade(
     scene: &Scene,
     g: &GBuffer,
@@ -110,20 +197,34 @@ pub fn shade(
     let bg = scene.render.background.map(|c| c as f64);
     let radiance = |si: usize| -> [f64; 3] {
         let Some(s) = &g.samples[si] else {
-            return bg;
+            return match g.lamps.get(si) {
+                Some(&l) if l > 0 => scene.lights[l as usize - 1].lamp_radiance(),
+                _ => bg,
+            };
         };
         let ri = receiver_of[si];
         if ri == u32::MAX {
             return [0.0; 3];
         }
         let mut e = [0f64; 3];
+        let mut sp = [0f64; 3];
+        let glossy = s.receiver.gloss.is_active() && !shadows.specular.is_empty();
         for (li, l) in scene.lights.iter().enumerate() {
             let v = shadows.irradiance[ri as usize * nl + li];
             for (ec, lc) in e.iter_mut().zip(l.color) {
                 *ec += lc * v;
             }
+            if glossy {
+                let v = shadows.specular[ri as usize * nl + li];
+                for (sc, lc) in sp.iter_mut().zip(l.color) {
+                    *sc += lc * v;
+                }
+            }
         }
-        [0, 1, 2].map(|c| s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c]))
+        [0, 1, 2].map(|c| {
+            s.albedo[c] as f64 * (e[c] / std::f64::consts::PI + amb[c])
+                + s.specular[c] as f64 * sp[c]
+        })
     };
     let pixels = (0..g.samples.len() / spp.max(1))
         .into_par_iter()
@@ -189,8 +290,11 @@ impl RenderReport {
         let mut s = String::new();
         let px = self.pixels.max(1) as f64;
         s += &format!(
-            "penumbra: {} pixels, {} receivers, {} threads, method {:?}\n",
-            self.pixels, self.receivers, self.threads, self.method
+            "penumbra: {} pixels, {} receivers, {} threads, {}\n",
+            self.pixels,
+            self.receivers,
+            self.threads,
+            self.method.describe()
         );
         s += &format!(
             "  scene load {:.3} s | embree build {:.3} s | primary {:.3} s | shadow build {:.3} s | shadows {:.3} s | shading {:.3} s | write {:.3} s\n",
@@ -254,23 +358,51 @@ pub enum RenderError {
 }
 
 /// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
-/// number of rows finished, then with the number of receivers shadowed.
+/// number of rows finished by the primary pass (see `render_staged` for the whole render).
 pub fn render(
     scene: &Scene,
     method: &Method,
     spp: u32,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    let last = std::sync::atomic::AtomicU64::new(0);
+    render_staged(scene, method, spp, &|stage, done, _| {
+        if stage == Stage::Primary {
+            let before = last.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+            if done > before {
+                progress(done - before);
+            }
+        }
+    })
+}
+
+/// `render`, reporting progress over the whole render: `progress(stage, done, total)` for
+/// the primary rays (rows), the shadow structures' build, the shadow pass (receivers) and
+/// the shading, in that order.
+pub fn render_staged(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
     let prepared = prepare(scene)?;
     let t = Instant::now();
-    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, progress);
+    let rows = scene.camera.height as u64;
+    let done_rows = std::sync::atomic::AtomicU64::new(0);
+    progress(Stage::Primary, 0, rows);
+    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, &|n| {
+        let d = done_rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+        progress(Stage::Primary, d, rows);
+    });
     let primary_s = t.elapsed().as_secs_f64();
     let (receivers, index) = g.receivers();
     let t = Instant::now();
-    let shadows = shadow_pass(scene, &prepared, &receivers, method)?;
+    let shadows = shadow_pass_with_progress(scene, &prepared, &receivers, method, progress)?;
     let shadow_total = t.elapsed().as_secs_f64();
     let t = Instant::now();
+    progress(Stage::Shading, 0, 1);
     let frame = shade(scene, &g, &index, &shadows);
+    progress(Stage::Shading, 1, 1);
     let shading_s = t.elapsed().as_secs_f64();
     let report = RenderReport {
         timings: Timings {

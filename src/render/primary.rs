@@ -10,6 +10,7 @@ use crate::embree::{Ray, Scene as EmbreeScene};
 use crate::rng;
 use crate::scene::{Mesh, Scene};
 use crate::shadows::Receiver;
+use crate::specular::Gloss;
 
 /// The receiver offset of a scene: 1e-5 of its bounding-box diagonal, the same for both
 /// shadow methods (light-model.md). At a point whose largest coordinate is |x|, it is raised
@@ -41,8 +42,10 @@ pub struct Surface {
     pub point: DVec3,
     /// Geometric normal, facing the viewer.
     pub ng: DVec3,
-    /// Diffuse albedo.
+    /// Diffuse albedo (the texture's value here, where the mesh has one).
     pub albedo: [f32; 3],
+    /// Specular colour ks of the glossy lobe (0: none; the lobe is in `receiver.gloss`).
+    pub specular: [f32; 3],
 }
 
 /// Primary visibility of every pixel sample.
@@ -56,6 +59,9 @@ pub struct GBuffer {
     pub spp: u32,
     /// `[(y * width + x) * spp + k]`: the surface seen by sample k of pixel (x, y).
     pub samples: Vec<Option<Surface>>,
+    /// Per sample like `samples`: 1 + the light whose lamp the sample sees, or 0 (a
+    /// surface or the background).
+    pub lamps: Vec<u32>,
 }
 
 impl GBuffer {
@@ -109,12 +115,14 @@ pub fn trace(
     let offset = receiver_offset(scene);
     let row_len = (w * spp) as usize;
     let mut samples = vec![None; row_len * h as usize];
+    let mut lamps = vec![0u32; row_len * h as usize];
     let origin = scene.origin;
     let eye = (cam.eye() - origin).as_vec3().to_array();
     samples
         .par_chunks_mut(row_len)
+        .zip(lamps.par_chunks_mut(row_len))
         .enumerate()
-        .for_each(|(y, row)| {
+        .for_each(|(y, (row, lamp_row))| {
             let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
             let mut dirs = [DVec3::ZERO; 16];
             for base in (0..row_len).step_by(16) {
@@ -131,7 +139,13 @@ pub fn trace(
                 let hits = embree.intersect16(&rays[..count]);
                 for j in 0..count {
                     let Some(hit) = hits[j] else { continue };
-                    let mesh: &Mesh = &scene.meshes[geom_mesh[hit.geom_id as usize]];
+                    let gm = geom_mesh[hit.geom_id as usize];
+                    if gm >= scene.meshes.len() {
+                        // A lamp: emitted radiance only, no receiver.
+                        lamp_row[base + j] = (gm - scene.meshes.len() + 1) as u32;
+                        continue;
+                    }
+                    let mesh: &Mesh = &scene.meshes[gm];
                     let tri = hit.prim_id as usize;
                     let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
                     let (u, v) = (hit.u as f64, hit.v as f64);
@@ -147,11 +161,10 @@ pub fn trace(
                         ng = -ng;
                     }
                     let mut n = ng;
-                    if let Some(normals) = &mesh.normals {
-                        let [a, b, c] = mesh.indices[tri];
-                        let ns = (1.0 - u - v) * to_d(normals[a as usize])
-                            + u * to_d(normals[b as usize])
-                            + v * to_d(normals[c as usize]);
+                    // Per-corner normals, interpolated with Embree's hit barycentrics; the
+                    // geometric normal alone decides the receiver's side (the offset).
+                    if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
+                        let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
                         let ns = ns.normalize_or_zero();
                         // Interpolated normals are oriented like the geometry; follow the flip,
                         // and fall back to the geometric normal where they disagree with it.
@@ -162,15 +175,22 @@ pub fn trace(
                     }
                     let i = base + j;
                     let x = point + offset_at(offset, rel) * ng;
+                    let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
+                        Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
+                    } else {
+                        Gloss::NONE
+                    };
                     row[i] = Some(Surface {
                         receiver: Receiver {
                             x,
                             n,
                             key: (y as u64 * w as u64) * spp as u64 + i as u64,
+                            gloss,
                         },
                         point,
                         ng,
-                        albedo: mesh.albedo,
+                        albedo: mesh.albedo_at(tri, u, v),
+                        specular: mesh.specular,
                     });
                 }
             }
@@ -181,5 +201,6 @@ pub fn trace(
         height: h,
         spp,
         samples,
+        lamps,
     }
 }

@@ -13,6 +13,7 @@ use crate::rob::{
     Brute, BuildStats, Occluders, QueryCounters, Rob, SpanPlan, VisibleSet, ENTRY_BYTES,
 };
 use crate::scene::{Mesh, Scene};
+use crate::specular::SpecularKernel;
 use glam::DVec3;
 
 /// Receivers per parallel work item: large enough to amortise scheduling, small enough to
@@ -133,6 +134,7 @@ impl<'a> AnalyticLights<'a> {
         let t = Instant::now();
         let geoms: Vec<LightGeometry> = self.lights.iter().map(LightGeometry::of).collect();
         let mut irradiance = vec![0.0; receivers.len() * nl];
+        let mut specular = vec![0.0; receivers.len() * nl];
         let mut fraction = vec![0.0; receivers.len() * nl];
         let mut intervals = keep_intervals.then(|| vec![Vec::new(); receivers.len() * nl]);
         let counters = {
@@ -143,9 +145,10 @@ impl<'a> AnalyticLights<'a> {
             receivers
                 .par_chunks(CHUNK)
                 .zip(irradiance.par_chunks_mut(CHUNK * nl.max(1)))
+                .zip(specular.par_chunks_mut(CHUNK * nl.max(1)))
                 .zip(fraction.par_chunks_mut(CHUNK * nl.max(1)))
                 .zip(iv_chunks.par_iter_mut())
-                .map_init(Vec::new, |scratch, (((rs, e), f), ivs)| {
+                .map_init(Vec::new, |scratch, ((((rs, e), sp), f), ivs)| {
                     let mut c = QueryCounters::default();
                     // A coherence hint per light, a run per chunk (the chunks are fixed,
                     // so nothing depends on the thread count).
@@ -153,8 +156,9 @@ impl<'a> AnalyticLights<'a> {
                     for (i, r) in rs.iter().enumerate() {
                         for (li, (light, geom)) in self.lights.iter().zip(&geoms).enumerate() {
                             self.visible_coherent(li, r.x, scratch, &mut c, &mut hints[li]);
-                            let k = Kernel::with_geometry(geom, r.x, r.n);
-                            e[i * nl + li] = light.intensity * k.integral_over(scratch);
+                            let (ei, si) = evaluate(light, geom, r, scratch);
+                            e[i * nl + li] = ei;
+                            sp[i * nl + li] = si;
                             f[i * nl + li] = scratch.iter().map(|iv| iv[1] - iv[0]).sum();
                             if let Some(ivs) = ivs.as_deref_mut() {
                                 ivs[i * nl + li] = scratch.clone();
@@ -171,6 +175,7 @@ impl<'a> AnalyticLights<'a> {
         ShadowResult {
             lights: nl,
             irradiance,
+            specular,
             visible_fraction: fraction,
             intervals,
             stats: ShadowStats {
@@ -219,11 +224,14 @@ pub fn shade_streamed(
         opts,
         keep_intervals,
         CELL_BUDGET_BYTES,
+        &|_, _| {},
     )
 }
 
 /// `shade_streamed` with at most `cell_budget_bytes` of buffer cells laid out at once
-/// (at least one sector's worth).
+/// (at least one sector's worth), calling `progress(done, total)` in receiver-light pairs
+/// after each light (and each sector range of a light); builds count as part of the work
+/// of the pairs they serve.
 pub fn shade_streamed_within(
     scene: &Scene,
     receivers: &[Receiver],
@@ -231,16 +239,20 @@ pub fn shade_streamed_within(
     opts: &AccelOptions,
     keep_intervals: bool,
     cell_budget_bytes: usize,
+    progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<ShadowResult, ResolutionError> {
     let lights = &scene.lights;
     let nl = lights.len();
     let nr = receivers.len();
     let mut irradiance = vec![0.0; nr * nl];
+    let mut specular = vec![0.0; nr * nl];
     let mut fraction = vec![0.0; nr * nl];
     let mut intervals = keep_intervals.then(|| vec![Vec::new(); nr * nl]);
     let mut builds = Vec::with_capacity(nl);
     let (mut build_s, mut query_s) = (0.0, 0.0);
     let mut counters = QueryCounters::default();
+    let (mut done, total) = (0u64, (nr * nl) as u64);
+    progress(0, total);
     // The receivers' points, gathered once, when the first buffer filters to them.
     let points: std::sync::OnceLock<Vec<DVec3>> = std::sync::OnceLock::new();
 
@@ -265,11 +277,14 @@ pub fn shade_streamed_within(
                         li,
                         nl,
                         irradiance: &mut irradiance,
+                        specular: &mut specular,
                         fraction: &mut fraction,
                         intervals: intervals.as_deref_mut(),
                     },
                 );
                 *stats_s += t.elapsed().as_secs_f64();
+                done += who.map_or(nr, |w| w.len()) as u64;
+                progress(done, total);
             };
         if occ.is_empty() {
             build_s += t.elapsed().as_secs_f64();
@@ -344,6 +359,7 @@ pub fn shade_streamed_within(
     Ok(ShadowResult {
         lights: nl,
         irradiance,
+        specular,
         visible_fraction: fraction,
         intervals,
         stats: ShadowStats {
@@ -364,11 +380,12 @@ struct Column<'c> {
     li: usize,
     nl: usize,
     irradiance: &'c mut [f64],
+    specular: &'c mut [f64],
     fraction: &'c mut [f64],
     intervals: Option<&'c mut [Vec<[f64; 2]>]>,
 }
 
-/// One light's E, visible fraction and (where kept) visible intervals at the receivers
+/// One light's E, S (`evaluate`), visible fraction and (where kept) visible intervals at the receivers
 /// `who` (indices into `receivers`; None: all), written into `col`; with no clipper the
 /// light is unoccluded. In parallel over fixed chunks of receivers, each computed alone,
 /// so that nothing depends on the thread count.
@@ -380,7 +397,8 @@ fn query_column(
     who: Option<&[u32]>,
     col: Column,
 ) -> QueryCounters {
-    let one = |r: &Receiver, (scratch, hint): &mut Scratch, c: &mut QueryCounters| -> (f64, f64) {
+    // E, S and the visible fraction of one receiver.
+    let one = |r: &Receiver, (scratch, hint): &mut Scratch, c: &mut QueryCounters| -> [f64; 3] {
         match clipper {
             Some(v) => v.visible_coherent(r.x, scratch, c, hint),
             None => {
@@ -388,9 +406,8 @@ fn query_column(
                 scratch.push([0.0, 1.0]);
             }
         }
-        let k = Kernel::with_geometry(geom, r.x, r.n);
-        let e = light.intensity * k.integral_over(scratch);
-        (e, scratch.iter().map(|iv| iv[1] - iv[0]).sum())
+        let (e, sp) = evaluate(light, geom, r, scratch);
+        [e, sp, scratch.iter().map(|iv| iv[1] - iv[0]).sum()]
     };
     let fresh = || (Vec::new(), Vec::new());
     let (li, nl) = (col.li, col.nl.max(1));
@@ -409,15 +426,17 @@ fn query_column(
             receivers
                 .par_chunks(CHUNK)
                 .zip(col.irradiance.par_chunks_mut(CHUNK * nl))
+                .zip(col.specular.par_chunks_mut(CHUNK * nl))
                 .zip(col.fraction.par_chunks_mut(CHUNK * nl))
                 .zip(ivs.par_iter_mut())
-                .map_init(fresh, |scratch, (((rs, e), f), iv)| {
+                .map_init(fresh, |scratch, ((((rs, e), sp), f), iv)| {
                     let mut c = QueryCounters::default();
                     // A run per chunk: the chunks are fixed, so nothing depends on the
                     // thread count.
                     scratch.1.clear();
                     for (i, r) in rs.iter().enumerate() {
-                        (e[i * nl + li], f[i * nl + li]) = one(r, scratch, &mut c);
+                        let k = i * nl + li;
+                        [e[k], sp[k], f[k]] = one(r, scratch, &mut c);
                         if let Some(iv) = iv.as_deref_mut() {
                             iv[i * nl + li] = scratch.0.clone();
                         }
@@ -428,7 +447,7 @@ fn query_column(
         }
         // A subset: computed per chunk in parallel, then written in order.
         Some(who) => {
-            type Part = (Vec<(f64, f64)>, Vec<Vec<[f64; 2]>>, QueryCounters);
+            type Part = (Vec<[f64; 3]>, Vec<Vec<[f64; 2]>>, QueryCounters);
             let parts: Vec<Part> = who
                 .par_chunks(CHUNK)
                 .map_init(fresh, |scratch, ch| {
@@ -453,9 +472,9 @@ fn query_column(
             for (ch, (v, kept, pc)) in who.chunks(CHUNK).zip(parts) {
                 c += pc;
                 let mut kept = kept.into_iter();
-                for (&ri, (e, f)) in ch.iter().zip(v) {
+                for (&ri, [e, sp, f]) in ch.iter().zip(v) {
                     let k = ri as usize * nl + li;
-                    (col.irradiance[k], col.fraction[k]) = (e, f);
+                    (col.irradiance[k], col.specular[k], col.fraction[k]) = (e, sp, f);
                     if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
                         ivs[k] = iv;
                     }
@@ -493,6 +512,25 @@ fn build_clipper(
         Accel::Combined => Box::new(Combined::build(light, occ, n, g)?),
         Accel::Brute => Box::new(Brute::new(light, occ)),
     }))
+}
+
+/// E and S (the diffuse irradiance and the glossy term) of receiver `r` from one light,
+/// from the light's visible intervals at r (before the horizon clip, which both integrals
+/// apply): the per-(receiver, light) evaluation of every analytic loop.
+#[inline]
+pub fn evaluate(
+    light: &LinearLight,
+    geom: &LightGeometry,
+    r: &Receiver,
+    visible: &[[f64; 2]],
+) -> (f64, f64) {
+    let e = light.intensity * Kernel::with_geometry(geom, r.x, r.n).integral_over(visible);
+    let s = if r.gloss.is_active() {
+        light.intensity * SpecularKernel::new(geom, r.x, r.n, r.gloss).integral_over(visible)
+    } else {
+        0.0
+    };
+    (e, s)
 }
 
 /// Bounds of the receiver points.
@@ -567,17 +605,20 @@ pub fn unoccluded(lights: &[LinearLight], receivers: &[Receiver]) -> ShadowResul
     let t = Instant::now();
     let geoms: Vec<LightGeometry> = lights.iter().map(LightGeometry::of).collect();
     let mut irradiance = vec![0.0; receivers.len() * nl];
+    let mut specular = vec![0.0; receivers.len() * nl];
     irradiance
         .par_chunks_mut(nl.max(1))
+        .zip(specular.par_chunks_mut(nl.max(1)))
         .zip(receivers.par_iter())
-        .for_each(|(e, r)| {
+        .for_each(|((e, s), r)| {
             for (li, (l, g)) in lights.iter().zip(&geoms).enumerate() {
-                e[li] = l.intensity * Kernel::with_geometry(g, r.x, r.n).integral(0.0, 1.0);
+                (e[li], s[li]) = evaluate(l, g, r, &[[0.0, 1.0]]);
             }
         });
     ShadowResult {
         lights: nl,
         irradiance,
+        specular,
         visible_fraction: vec![1.0; receivers.len() * nl],
         intervals: None,
         stats: ShadowStats {

@@ -9,6 +9,7 @@ use glam::DVec3;
 
 use crate::rob::{BuildStats, QueryCounters, RobOptions};
 use crate::scene::Sampling;
+use crate::specular::Gloss;
 
 /// A receiver point: the surface point already moved off its surface by the receiver
 /// offset, its unit normal (the side the horizon clip keeps), and the key that seeds its
@@ -21,6 +22,9 @@ pub struct Receiver {
     pub n: DVec3,
     /// Random-number key.
     pub key: u64,
+    /// The glossy lobe (mirror direction of the view, exponent), `Gloss::NONE` for a
+    /// purely diffuse receiver: both methods integrate it over the same visible light.
+    pub gloss: Gloss,
 }
 
 /// Which candidate-selection structure the analytic method clips against.
@@ -112,6 +116,46 @@ pub enum Method {
     },
 }
 
+impl Method {
+    /// The method in words, for summaries: "analytic shadows (ray-oriented buffer, 360 x
+    /// 25 cells, back-face culling on)", "sampled shadows (64 stratified points per
+    /// light)", "no shadows".
+    pub fn describe(&self) -> String {
+        match self {
+            Method::None => "no shadows (every light unoccluded)".to_string(),
+            Method::Sampled { samples, sampling } => {
+                let how = match sampling {
+                    Sampling::Stratified => "stratified",
+                    Sampling::Regular => "regular",
+                    Sampling::Random => "random",
+                };
+                format!(
+                    "sampled shadows ({samples} {how} point{} per light, Embree shadow rays)",
+                    if *samples == 1 { "" } else { "s" }
+                )
+            }
+            Method::Analytic { accel, opts } => {
+                let structure = match accel {
+                    Accel::Rob => format!(
+                        "ray-oriented buffer, {} x {} cells, back-face culling {}",
+                        opts.rob.sectors,
+                        opts.rob.bands,
+                        if opts.rob.cull { "on" } else { "off" }
+                    ),
+                    Accel::LightBuffer => format!("light buffer, {} sectors", opts.rob.sectors),
+                    Accel::Grid => format!("3D grid, {} voxels a side", opts.grid),
+                    Accel::Combined => format!(
+                        "light buffer ({} sectors) and 3D grid ({} a side) combined",
+                        opts.rob.sectors, opts.grid
+                    ),
+                    Accel::Brute => "every triangle, no structure".to_string(),
+                };
+                format!("analytic shadows (exact visible intervals; {structure})")
+            }
+        }
+    }
+}
+
 /// The shadow pass's output: receiver-major arrays, `[receiver * lights + light]`.
 #[derive(Clone, Debug, Default)]
 pub struct ShadowResult {
@@ -119,6 +163,10 @@ pub struct ShadowResult {
     pub lights: usize,
     /// E(x) for each receiver and light (I0 times the integral; no colour, no albedo).
     pub irradiance: Vec<f64>,
+    /// S(x), the glossy term of each receiver and light (I0 times the integral of the
+    /// irradiance integrand times the receiver's normalised lobe, `specular`); 0 for a
+    /// diffuse receiver. Radiance adds ks * colour * S.
+    pub specular: Vec<f64>,
     /// Visible part of the light's length (analytic: ignoring the horizon clip; sampled:
     /// the fraction of samples that see the receiver among those above its horizon).
     pub visible_fraction: Vec<f64>,
@@ -126,6 +174,27 @@ pub struct ShadowResult {
     pub intervals: Option<Vec<Vec<[f64; 2]>>>,
     /// Work done.
     pub stats: ShadowStats,
+}
+
+impl ShadowResult {
+    /// Appends the result of the next receivers (the same lights) to this one: the arrays
+    /// are concatenated, the work summed; the build statistics are kept from the first.
+    pub fn append(&mut self, next: ShadowResult) {
+        if self.irradiance.is_empty() && self.stats.builds.is_empty() {
+            *self = next;
+            return;
+        }
+        self.irradiance.extend(next.irradiance);
+        self.specular.extend(next.specular);
+        self.visible_fraction.extend(next.visible_fraction);
+        match (&mut self.intervals, next.intervals) {
+            (Some(a), Some(b)) => a.extend(b),
+            (a, _) => *a = None,
+        }
+        self.stats.query_s += next.stats.query_s;
+        self.stats.counters += next.stats.counters;
+        self.stats.rays += next.stats.rays;
+    }
 }
 
 /// What the shadow pass did.
@@ -142,4 +211,30 @@ pub struct ShadowStats {
     pub counters: QueryCounters,
     /// Shadow rays traced (sampled).
     pub rays: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_are_described_in_words() {
+        let a = Method::Analytic {
+            accel: Accel::Rob,
+            opts: AccelOptions::default(),
+        };
+        assert_eq!(
+            a.describe(),
+            "analytic shadows (exact visible intervals; ray-oriented buffer, 720 x 50 cells, back-face culling off)"
+        );
+        let s = Method::Sampled {
+            samples: 64,
+            sampling: Sampling::Stratified,
+        };
+        assert_eq!(
+            s.describe(),
+            "sampled shadows (64 stratified points per light, Embree shadow rays)"
+        );
+        assert!(!Method::None.describe().contains('{'));
+    }
 }
