@@ -14,6 +14,7 @@
 
 pub mod conventional;
 pub mod embree;
+pub mod files;
 pub mod light;
 pub mod probe;
 pub mod render;

@@ -63,7 +63,7 @@ struct ScalingArgs {
     /// Buffer bands.
     #[arg(long, default_value_t = 25)]
     bands: u32,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
 }
@@ -103,7 +103,7 @@ struct CompareArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Disable back-face culling of closed meshes in the buffer.
@@ -214,13 +214,20 @@ struct RenderArgs {
     /// Exposure in stops: pixel values are multiplied by 2^exposure before encoding.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f64,
-    /// Worker threads (default: all cores). The image is identical for any count.
+    /// Worker threads, 1 to 1024 (default: all cores). The image is identical for any count.
     #[arg(long)]
     threads: Option<usize>,
     /// Disable back-face culling of closed meshes in the buffer (it is applied only where
     /// valid: closed meshes with the eye and the light outside).
     #[arg(long)]
     no_cull: bool,
+    /// Memory the render may allocate beyond the scene, in GiB (default: the memory
+    /// available). The render runs in tiles of at most 2^20 pixel samples and 1 GiB of
+    /// per-sample state, so spp and the light count do not raise the need; the frame
+    /// (24 bytes a pixel) and the Embree scene (up to 160 bytes a triangle) do, and a render
+    /// whose estimate passes the limit is refused before any work.
+    #[arg(long)]
+    max_memory: Option<f64>,
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
@@ -243,7 +250,7 @@ struct ProbeArgs {
     /// closed mesh, where culling would change the answer).
     #[arg(long)]
     cull: bool,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
 }
@@ -283,7 +290,7 @@ struct StatsArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Back-face culling of closed meshes in the buffer only (off by default, so that
@@ -315,7 +322,11 @@ fn parse_sampling(s: &str) -> Result<Sampling, String> {
 
 fn threads(n: Option<usize>) -> anyhow::Result<()> {
     if let Some(n) = n {
-        anyhow::ensure!(n >= 1, "--threads 0: expected at least 1");
+        anyhow::ensure!(
+            (1..=render::MAX_THREADS).contains(&n),
+            "--threads {n}: expected a count from 1 to {}",
+            render::MAX_THREADS
+        );
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
@@ -337,6 +348,8 @@ fn overrides(s: &ShadowArgs) -> Overrides {
 
 fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.threads)?;
+    // The output's format and folder are checked before any work, not after the render.
+    render::output::check_path(&a.output)?;
     let t = Instant::now();
     let mut sc = scene::load(&a.scene)?;
     let load_s = t.elapsed().as_secs_f64();
@@ -347,6 +360,12 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         ..overrides(&a.shadow)
     };
     o.apply(&mut sc)?;
+    if let Some(g) = a.max_memory {
+        anyhow::ensure!(
+            g.is_finite() && g > 0.0,
+            "--max-memory {g}: expected a positive number of GiB"
+        );
+    }
     anyhow::ensure!(
         a.exposure.is_finite(),
         "--exposure {}: expected a finite number",
@@ -372,7 +391,14 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message("primary rays");
-    let (frame, mut report) = render::render(&sc, &method, sc.render.spp, &|n| bar.inc(n))?;
+    let limits = render::Limits {
+        memory: a
+            .max_memory
+            .map(|g| ((g * (1u64 << 30) as f64) as u64, "--max-memory".to_string())),
+        ..Default::default()
+    };
+    let (frame, mut report) =
+        render::render_within(&sc, &method, sc.render.spp, &limits, &|n| bar.inc(n))?;
     bar.finish_and_clear();
     let t = Instant::now();
     frame.write(&a.output, a.exposure)?;
@@ -390,10 +416,12 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
     threads(a.threads)?;
     let mut sc = scene::load(&a.scene)?;
     overrides(&a.shadow).apply(&mut sc)?;
-    let text = std::fs::read_to_string(&a.points).map_err(|source| probe::ProbeError::Io {
-        path: a.points.clone(),
-        source,
-    })?;
+    let text = penumbra::files::read_text(&a.points, penumbra::files::MAX_POINTS_BYTES).map_err(
+        |source| probe::ProbeError::Io {
+            path: a.points.clone(),
+            source,
+        },
+    )?;
     let points = probe::parse_points(&text, &a.points)?;
     if let Some(d) = a.offset {
         anyhow::ensure!(d.is_finite(), "--offset {d}: expected a finite distance");

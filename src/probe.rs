@@ -132,19 +132,14 @@ pub fn probe(
     points: &[ProbePoint],
     opts: &ProbeOptions,
 ) -> Result<String, ProbeError> {
-    let base = primary::receiver_offset(scene);
     let receivers: Vec<Receiver> = points
         .iter()
         .enumerate()
         .map(|(i, p)| {
             let d = opts
                 .offset
-                .unwrap_or_else(|| primary::offset_at(base, p.x - scene.origin));
-            Receiver {
-                x: p.x + d * p.n,
-                n: p.n,
-                key: i as u64,
-            }
+                .unwrap_or_else(|| primary::point_offset(scene, p.x, p.n));
+            Receiver::free(p.x + d * p.n, p.n, i as u64)
         })
         .collect();
     // Visibility is tested from the moved point; the irradiance kernel is evaluated at the
@@ -152,12 +147,19 @@ pub fn probe(
     let nl = scene.lights.len();
     let mut csv = String::from("point,light,irradiance,visible_fraction,intervals\n");
     if opts.shadows != ShadowMode::Sampled {
-        let occ = if opts.shadows == ShadowMode::None {
-            Occluders::default()
-        } else {
-            Occluders::from_scene(scene)
-        };
-        let lights = analytic::AnalyticLights::build(
+        // Per light, the scene less the surfaces that hold that light (shadows::mounted).
+        let occ: Vec<Occluders> = scene
+            .lights
+            .iter()
+            .map(|l| {
+                if opts.shadows == ShadowMode::None {
+                    Occluders::default()
+                } else {
+                    crate::shadows::mounted::without_holders(Occluders::from_scene(scene), l)
+                }
+            })
+            .collect();
+        let lights = analytic::AnalyticLights::build_each(
             &scene.lights,
             &occ,
             opts.accel,

@@ -30,6 +30,9 @@ use std::fmt;
 use std::mem::MaybeUninit;
 use std::sync::{Arc, Mutex};
 
+/// The [`Scene::triangle_key`] of no triangle: a [`ShadowRay`] with it excludes nothing.
+pub const NO_EXCLUSION: u32 = u32::MAX;
+
 /// The geometry ID Embree reports for "no hit" (`RTC_INVALID_GEOMETRY_ID`, a macro bindgen
 /// omits). A unit test checks it against the C shim's value.
 pub const INVALID_GEOMETRY_ID: u32 = u32::MAX;
@@ -324,6 +327,11 @@ pub struct SceneBuilder {
     robust: bool,
     compact: bool,
     geometry_count: u32,
+    /// `geom_base[g]`: triangles in the geometries before geometry ID g (see
+    /// [`Scene::triangle_key`]).
+    geom_base: Vec<u32>,
+    /// Triangles added so far.
+    triangle_total: u64,
 }
 
 impl fmt::Debug for SceneBuilder {
@@ -370,6 +378,8 @@ impl SceneBuilder {
             robust: false,
             compact: false,
             geometry_count: 0,
+            geom_base: Vec::new(),
+            triangle_total: 0,
         })
     }
 
@@ -411,6 +421,13 @@ impl SceneBuilder {
             return Err(EmbreeError::InvalidInput(
                 "more than 2^32 - 1 vertices or triangles".into(),
             ));
+        }
+        // Every triangle of the scene gets a number below NO_EXCLUSION (Scene::triangle_key).
+        if self.triangle_total + indices.len() as u64 >= NO_EXCLUSION as u64 {
+            return Err(EmbreeError::InvalidInput(format!(
+                "more than {} triangles in one scene",
+                NO_EXCLUSION - 1
+            )));
         }
         if let Some((index, p)) = positions
             .iter()
@@ -501,12 +518,21 @@ impl SceneBuilder {
         let geom_id = unsafe { sys::rtcAttachGeometry(self.scene.raw, geometry.0) };
         device.check("rtcAttachGeometry")?;
         self.geometry_count += 1;
+        let g = geom_id as usize;
+        if self.geom_base.len() <= g {
+            self.geom_base.resize(g + 1, NO_EXCLUSION);
+        }
+        self.geom_base[g] = self.triangle_total as u32;
+        self.triangle_total += indices.len() as u64;
         Ok(geom_id)
     }
 
     /// Builds the BVH and returns the queryable scene.
     pub fn commit(self) -> Result<Scene, EmbreeError> {
-        let mut flags = sys::RTC_SCENE_FLAG_NONE;
+        // The context filter runs only for calls whose context names one
+        // (occluded_stream_excluding); the flag alone costs nothing measurable (README,
+        // Performance).
+        let mut flags = sys::RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION;
         if self.robust {
             flags |= sys::RTC_SCENE_FLAG_ROBUST;
         }
@@ -524,7 +550,10 @@ impl SceneBuilder {
         // (nobody else can reach the handle before `commit` returns).
         unsafe { sys::rtcCommitScene(self.scene.raw) };
         device.check("rtcCommitScene")?;
-        Ok(Scene { scene: self.scene })
+        Ok(Scene {
+            scene: self.scene,
+            geom_base: self.geom_base,
+        })
     }
 }
 
@@ -665,7 +694,16 @@ impl ShadowRay {
         tfar: f32,
     ) -> Result<ShadowRay, EmbreeError> {
         validate_ray(&org, &dir, tnear, tfar)?;
-        Ok(ShadowRay(Ray::new(org, dir, tnear, tfar).to_raw()))
+        let mut raw = Ray::new(org, dir, tnear, tfar).to_raw();
+        raw.id = NO_EXCLUSION;
+        Ok(ShadowRay(raw))
+    }
+
+    /// The same ray, made never to hit the triangle numbered `key` (from
+    /// [`Scene::triangle_key`]) when traced with [`Scene::occluded_stream_excluding`].
+    pub fn excluding(mut self, key: u32) -> ShadowRay {
+        self.0.id = key;
+        self
     }
 
     /// Whether the last [`Scene::occluded_stream`] call found an occluder (Embree sets `tfar`
@@ -679,6 +717,8 @@ impl ShadowRay {
 /// device alive.
 pub struct Scene {
     scene: RawScene,
+    /// See [`SceneBuilder`]'s field of the same name.
+    geom_base: Vec<u32>,
 }
 
 impl fmt::Debug for Scene {
@@ -940,6 +980,58 @@ impl Scene {
         occluded16,
         try_occluded16
     );
+
+    /// The number of triangle `prim` of geometry `geom`, unique in the scene, for
+    /// [`ShadowRay::excluding`]; [`NO_EXCLUSION`] when there is no such triangle.
+    pub fn triangle_key(&self, geom: u32, prim: u32) -> u32 {
+        let Some(&base) = self.geom_base.get(geom as usize) else {
+            return NO_EXCLUSION;
+        };
+        let next = self
+            .geom_base
+            .get(geom as usize + 1)
+            .copied()
+            .unwrap_or(NO_EXCLUSION);
+        match base.checked_add(prim) {
+            Some(k) if base != NO_EXCLUSION && k < next => k,
+            _ => NO_EXCLUSION,
+        }
+    }
+
+    /// As [`Scene::occluded_stream`], but a ray made with [`ShadowRay::excluding`] never
+    /// hits the triangle it names (an Embree context filter in the C shim): a shadow ray
+    /// leaving a receiver must not be stopped by the receiver's own triangle, which Embree's
+    /// f32 intersection reports near the ray's start when the triangle is large against f32
+    /// precision. Other hits count as in `occluded_stream`.
+    pub fn occluded_stream_excluding(&self, rays: &mut [ShadowRay], coherent: bool) {
+        let flags = if coherent {
+            sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+        } else {
+            sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT
+        };
+        let mut ext = sys::PenumbraExcludeContext {
+            context: context(flags),
+            geom_base: self.geom_base.as_ptr(),
+            geom_count: self.geom_base.len() as u32,
+        };
+        ext.context.filter = Some(sys::penumbra_exclude_filter);
+        for chunk in rays.chunks_mut(u32::MAX as usize) {
+            // SAFETY: as in `occluded_stream`. The context is the first field of the
+            // repr(C) extension that the filter (plain C, never unwinds) casts it back to;
+            // `geom_base` points at `geom_count` u32s owned by `self`, alive and unchanged
+            // across the call; the scene was committed with
+            // RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION, so Embree calls the filter.
+            unsafe {
+                sys::rtcOccluded1M(
+                    self.scene.raw,
+                    &mut ext.context,
+                    chunk.as_mut_ptr() as *mut sys::RTCRay,
+                    chunk.len() as u32,
+                    std::mem::size_of::<sys::RTCRay>(),
+                )
+            };
+        }
+    }
 
     /// Traces a stream of shadow rays in place (`rtcOccluded1M`); read the answers back with
     /// [`ShadowRay::is_occluded`]. `coherent` selects `RTC_INTERSECT_CONTEXT_FLAG_COHERENT`

@@ -36,3 +36,35 @@ size_t penumbra_layout(int which, int want_align)
     }
 #undef PENUMBRA_LAYOUT
 }
+
+/* The receiver-exclusion filter (src/embree/mod.rs, Scene::occluded_stream_excluding).
+ * The context is the first member of this extension, so Embree's context pointer is also a
+ * pointer to it. `geom_base[g]` is the number of triangles in geometries before g, so that
+ * `geom_base[g] + primID` numbers every triangle of the scene; a ray's `id` holds that number
+ * for the triangle the ray leaves (its receiver), which it must never hit: Embree intersects
+ * in f32 relative to the ray origin, and a triangle huge against that precision reports the
+ * ray's own start point as a hit. Any other id (0xFFFFFFFF) excludes nothing. Pure C, so
+ * nothing can unwind into Embree. */
+struct penumbra_exclude_context {
+    struct RTCIntersectContext context;
+    const unsigned *geom_base;
+    unsigned geom_count;
+};
+
+void penumbra_exclude_filter(const struct RTCFilterFunctionNArguments *args)
+{
+    const struct penumbra_exclude_context *c =
+        (const struct penumbra_exclude_context *)args->context;
+    const unsigned N = args->N;
+    /* The N-wide layouts of rtcore_ray.h (RTCRayN_id, RTCHitN_primID, RTCHitN_geomID), whose
+     * accessors are C++ only. */
+    const unsigned *ray = (const unsigned *)args->ray;
+    const unsigned *hit = (const unsigned *)args->hit;
+    for (unsigned i = 0; i < N; i++) {
+        if (args->valid[i] != -1)
+            continue;
+        unsigned g = hit[6 * N + i];
+        if (g < c->geom_count && c->geom_base[g] + hit[5 * N + i] == ray[10 * N + i])
+            args->valid[i] = 0;
+    }
+}

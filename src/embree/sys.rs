@@ -23,4 +23,16 @@ extern "C" {
         which: ::std::os::raw::c_int,
         want_align: ::std::os::raw::c_int,
     ) -> usize;
+    /// The receiver-exclusion occlusion filter (see shim.c); its context must be a
+    /// [`PenumbraExcludeContext`].
+    pub fn penumbra_exclude_filter(args: *const RTCFilterFunctionNArguments);
+}
+
+/// `struct penumbra_exclude_context` of shim.c: an intersect context extended with the
+/// triangle numbering the exclusion filter reads.
+#[repr(C)]
+pub struct PenumbraExcludeContext {
+    pub context: RTCIntersectContext,
+    pub geom_base: *const ::std::os::raw::c_uint,
+    pub geom_count: ::std::os::raw::c_uint,
 }

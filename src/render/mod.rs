@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod output;
 pub mod primary;
+pub mod tiles;
 
 use std::time::Instant;
 
@@ -18,6 +19,10 @@ use crate::shadows::{analytic, sampled, Accel, AccelOptions, Method, ShadowResul
 
 pub use output::{Frame, OutputError};
 pub use primary::GBuffer;
+
+/// Most worker threads a command accepts (`--threads`): more than any machine's cores, few
+/// enough that starting the pool takes no noticeable time.
+pub const MAX_THREADS: usize = 1024;
 
 /// A scene handed to Embree.
 pub struct Prepared {
@@ -90,7 +95,12 @@ pub fn shadow_pass(
             let occ: Vec<Occluders> = scene
                 .lights
                 .iter()
-                .map(|l| analytic::occluders_for(scene, l, receivers))
+                .map(|l| {
+                    crate::shadows::mounted::without_holders(
+                        analytic::occluders_for(scene, l, receivers),
+                        l,
+                    )
+                })
                 .collect();
             analytic::AnalyticLights::build_each(
                 &scene.lights,
@@ -265,41 +275,117 @@ pub enum RenderError {
     /// A candidate-selection structure's resolution is out of range.
     #[error(transparent)]
     Resolution(#[from] ResolutionError),
+    /// The render would not fit in memory (estimated before allocating).
+    #[error(transparent)]
+    TooLarge(#[from] tiles::TooLarge),
 }
 
-/// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
-/// number of rows finished, then with the number of receivers shadowed.
+/// How a render bounds its memory.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Limits {
+    /// Pixel samples per tile at most ([`tiles::tile_samples`] by default).
+    pub tile_samples: Option<u64>,
+    /// Bytes the render may allocate beyond the scene, and where that figure comes from;
+    /// None: the memory available ([`tiles::available_memory`]).
+    pub memory: Option<(u64, String)>,
+}
+
+/// Renders `scene` with `method`, `spp` samples per pixel, within the default [`Limits`].
+/// `progress` is called with the number of rows finished.
 pub fn render(
     scene: &Scene,
     method: &Method,
     spp: u32,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    render_within(scene, method, spp, &Limits::default(), progress)
+}
+
+/// As [`render`], tile by tile ([`tiles`]): checks the memory estimate against
+/// `limits.memory` before allocating anything, then for each tile traces its primary rays,
+/// runs the shadow pass over its receivers and shades it into the frame. The image is the
+/// same bit for bit whatever the tile size.
+pub fn render_within(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    limits: &Limits,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
+    let spp = spp.max(1);
+    tiles::check(scene, spp, limits.memory.clone())?;
     let prepared = prepare(scene)?;
-    let t = Instant::now();
-    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, progress);
-    let primary_s = t.elapsed().as_secs_f64();
-    let (receivers, index) = g.receivers();
-    let t = Instant::now();
-    let shadows = shadow_pass(scene, &prepared, &receivers, method)?;
-    let shadow_total = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let frame = shade(scene, &g, &index, &shadows);
-    let shading_s = t.elapsed().as_secs_f64();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let max = limits
+        .tile_samples
+        .unwrap_or_else(|| tiles::tile_samples(scene.lights.len()));
+    let mut timings = Timings {
+        embree_s: prepared.build_s,
+        ..Default::default()
+    };
+    let mut pixels = Vec::with_capacity(w as usize * h as usize);
+    let mut stats = crate::shadows::ShadowStats::default();
+    let mut receiver_count = 0;
+    for tile in tiles::plan(w, h, spp, max) {
+        let t = Instant::now();
+        let samples = primary::trace_pixels(
+            scene,
+            &prepared.embree,
+            &prepared.geom_mesh,
+            spp,
+            tile,
+            progress,
+        );
+        let g = GBuffer {
+            width: w,
+            height: h,
+            spp,
+            samples,
+        };
+        timings.primary_s += t.elapsed().as_secs_f64();
+        let (receivers, index) = g.receivers();
+        let t = Instant::now();
+        let shadows = shadow_pass(scene, &prepared, &receivers, method)?;
+        let shadow_total = t.elapsed().as_secs_f64();
+        timings.shadow_build_s += shadows.stats.build_s;
+        timings.shadows_s += (shadow_total - shadows.stats.build_s).max(0.0);
+        let t = Instant::now();
+        pixels.extend(shade(scene, &g, &index, &shadows).pixels);
+        timings.shading_s += t.elapsed().as_secs_f64();
+        receiver_count += receivers.len();
+        merge_stats(&mut stats, shadows.stats);
+    }
     let report = RenderReport {
-        timings: Timings {
-            embree_s: prepared.build_s,
-            primary_s,
-            shadow_build_s: shadows.stats.build_s,
-            shadows_s: (shadow_total - shadows.stats.build_s).max(0.0),
-            shading_s,
-            ..Default::default()
-        },
-        receivers: receivers.len(),
-        pixels: (g.width * g.height) as usize,
+        timings,
+        receivers: receiver_count,
+        pixels: (w * h) as usize,
         threads: rayon::current_num_threads(),
         method: method.clone(),
-        shadows: shadows.stats,
+        shadows: stats,
+    };
+    let frame = Frame {
+        width: w,
+        height: h,
+        pixels,
     };
     Ok((frame, report))
+}
+
+/// Adds one tile's shadow statistics to the render's: times, rays and counters summed; per
+/// light, the build of the tile whose structure was largest.
+fn merge_stats(total: &mut crate::shadows::ShadowStats, tile: crate::shadows::ShadowStats) {
+    total.build_s += tile.build_s;
+    total.query_s += tile.query_s;
+    total.rays += tile.rays;
+    total.counters += tile.counters;
+    if total.builds.len() < tile.builds.len() {
+        total.builds.resize(tile.builds.len(), None);
+    }
+    for (t, b) in total.builds.iter_mut().zip(tile.builds) {
+        if let Some(b) = b {
+            if t.as_ref().is_none_or(|t| b.bytes > t.bytes) {
+                *t = Some(b);
+            }
+        }
+    }
 }

@@ -50,6 +50,65 @@ pub fn srgb_encode(v: f32) -> f32 {
     }
 }
 
+/// The image format of `path`, from its extension.
+fn format_of(path: &Path) -> Result<image::ImageFormat, OutputError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png") => Ok(image::ImageFormat::Png),
+        Some("exr") => Ok(image::ImageFormat::OpenExr),
+        _ => Err(OutputError::Format(path.to_path_buf())),
+    }
+}
+
+/// The folder `path` will be written into.
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// The temporary file a write of `path` goes through: hidden, beside it, named after the
+/// program and the process, so that one left behind by SIGKILL is recognisable as ours.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    folder_of(path).join(format!(".{name}.penumbra-{}.tmp", std::process::id()))
+}
+
+/// Checks, before any work, that an image can be written to `path`: a known format and an
+/// existing folder in which a file can be created (the temporary file is created and
+/// removed again).
+pub fn check_path(path: &Path) -> Result<(), OutputError> {
+    format_of(path)?;
+    let io = |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("folder {} does not exist", dir.display()),
+        )));
+    }
+    if path.is_dir() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the path is a folder".to_string(),
+        )));
+    }
+    let tmp = temporary_path(path);
+    std::fs::File::create(&tmp).map_err(io)?;
+    let _ = std::fs::remove_file(&tmp);
+    Ok(())
+}
+
 impl Frame {
     /// 8-bit sRGB bytes after multiplying by 2^exposure.
     pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
@@ -63,19 +122,8 @@ impl Frame {
     /// Writes the frame to `path` (.png: 8-bit sRGB with `exposure` stops; .exr: linear
     /// 32-bit float, exposure applied too).
     pub fn write(&self, path: &Path, exposure: f64) -> Result<(), OutputError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        let fmt = match ext.as_deref() {
-            Some("png") => image::ImageFormat::Png,
-            Some("exr") => image::ImageFormat::OpenExr,
-            _ => return Err(OutputError::Format(path.to_path_buf())),
-        };
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let fmt = format_of(path)?;
+        let dir = folder_of(path);
         let io = |source| OutputError::Io {
             path: path.to_path_buf(),
             source,
@@ -86,11 +134,7 @@ impl Frame {
                 format!("folder {} does not exist", dir.display()),
             )));
         }
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let tmp = temporary_path(path);
         let encoded = match fmt {
             image::ImageFormat::Png => {
                 let buf =

@@ -11,25 +11,51 @@ use crate::rng;
 use crate::scene::{Mesh, Scene};
 use crate::shadows::Receiver;
 
-/// The receiver offset of a scene: 1e-5 of its bounding-box diagonal, the same for both
-/// shadow methods (light-model.md). At a point whose largest coordinate is |x|, it is raised
-/// to at least 2^-19 |x| (16 f32 ulps), so that Embree's f32 ray origin stays on the lit side
-/// of the surface.
-pub fn receiver_offset(scene: &Scene) -> f64 {
-    let (lo, hi) = scene.bounds();
-    let d = (hi - lo).length();
-    if d.is_finite() && d > 0.0 {
-        1e-5 * d
-    } else {
-        1e-5
-    }
+/// pbrt's gamma(n) = n u / (1 - n u), the relative bound of n roundings of unit roundoff u.
+#[inline]
+fn gamma(n: f64, u: f64) -> f64 {
+    n * u / (1.0 - n * u)
 }
 
-/// The offset at a point whose coordinates relative to the scene origin (as Embree holds
-/// them, in f32) are `rel`: `base` raised to 16 f32 ulps of the largest of them.
-#[inline]
-pub fn offset_at(base: f64, rel: DVec3) -> f64 {
-    base.max(rel.abs().max_element() * (1.0 / (1u64 << 19) as f64))
+/// Where the ray `eye + t dir` meets the plane of the triangle `v`, all in f64 (relative to
+/// the scene origin); None when the ray is parallel to it. Exact to f64 rounding whatever the
+/// triangle's size, where a point from Embree's f32 barycentrics is off by about 0.06 on a
+/// triangle 1e6 across.
+pub fn plane_hit(eye: DVec3, dir: DVec3, v: [DVec3; 3]) -> Option<DVec3> {
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let t = n.dot(v[0] - eye) / n.dot(dir);
+    let p = eye + t * dir;
+    (t.is_finite() && p.is_finite()).then_some(p)
+}
+
+/// The receiver offset at a hit point, following pbrt-v4's floating-point error bound
+/// rather than the size of the scene: the distance along the unit geometric normal `ng` that
+/// the point `rel` (relative to the scene origin, computed in f64 from inputs of
+/// componentwise magnitude at most `mag`: the triangle's vertices and the eye) must move so
+/// that both shadow methods test it from the side its shadow rays leave.
+///
+/// Per axis, the point's error is bounded by pbrt's gamma(7) bound of its computation
+/// (f64 here: `gamma(7) * mag`), plus the rounding of `origin + rel` to the f64
+/// world point and back, plus Embree's copy of it: the f32 ray origin, within `gamma(7)` of
+/// f32 of `|rel|` (pbrt's bound on an f32 hit point, taken of the point itself, 4e-7 of its
+/// coordinates). The offset is that error vector's extent along `ng`: 0.04 at 1e5 from the
+/// origin, 4e-7 at a point 1 unit from it, however large the triangle or the scene.
+/// Embree's own error against the receiver's triangle, which grows with the triangle, is left
+/// to the shadow rays' exclusion of that triangle ([`crate::shadows::Receiver::geom`]).
+/// `4 f32::MIN_POSITIVE` keeps the f32 origin off the surface where the point underflows.
+pub fn hit_offset(mag: DVec3, rel: DVec3, origin: DVec3, ng: DVec3) -> f64 {
+    let interp = gamma(7.0, f64::EPSILON / 2.0) * mag;
+    let world = gamma(3.0, f64::EPSILON / 2.0) * (origin.abs() + rel.abs());
+    let embree = gamma(7.0, f32::EPSILON as f64 / 2.0) * rel.abs();
+    let e = interp + world + embree + DVec3::splat(4.0 * f32::MIN_POSITIVE as f64);
+    ng.abs().dot(e)
+}
+
+/// The offset of a point `p` on no known triangle (probe points): [`hit_offset`] of the
+/// point alone.
+pub fn point_offset(scene: &Scene, p: DVec3, n: DVec3) -> f64 {
+    let rel = p - scene.origin;
+    hit_offset(rel.abs(), rel, scene.origin, n)
 }
 
 /// One visible surface sample.
@@ -103,83 +129,130 @@ pub fn trace(
     spp: u32,
     progress: &(dyn Fn(u64) + Sync),
 ) -> GBuffer {
-    let cam = PinholeCamera::new(&scene.camera);
     let (w, h) = (scene.camera.width, scene.camera.height);
     let spp = spp.max(1);
-    let offset = receiver_offset(scene);
-    let row_len = (w * spp) as usize;
-    let mut samples = vec![None; row_len * h as usize];
-    let origin = scene.origin;
-    let eye = (cam.eye() - origin).as_vec3().to_array();
-    samples
-        .par_chunks_mut(row_len)
-        .enumerate()
-        .for_each(|(y, row)| {
-            let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
-            let mut dirs = [DVec3::ZERO; 16];
-            for base in (0..row_len).step_by(16) {
-                let count = (row_len - base).min(16);
-                for j in 0..count {
-                    let i = base + j;
-                    let (px, k) = ((i / spp as usize) as u32, (i % spp as usize) as u32);
-                    let pixel = y as u64 * w as u64 + px as u64;
-                    let (jx, jy) = subpixel(spp, k, pixel);
-                    let d = cam.direction(px as f64 + jx, y as f64 + jy);
-                    dirs[j] = d;
-                    rays[j] = Ray::new(eye, d.as_vec3().to_array(), 0.0, f32::INFINITY);
-                }
-                let hits = embree.intersect16(&rays[..count]);
-                for j in 0..count {
-                    let Some(hit) = hits[j] else { continue };
-                    let mesh: &Mesh = &scene.meshes[geom_mesh[hit.geom_id as usize]];
-                    let tri = hit.prim_id as usize;
-                    let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
-                    let (u, v) = (hit.u as f64, hit.v as f64);
-                    // The hit point from the triangle's own vertices, in f64: it lies on the
-                    // triangle to rounding, which eye + t dir in f32 would not.
-                    let rel = v0 + u * (v1 - v0) + v * (v2 - v0);
-                    let point = origin + rel;
-                    let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
-                    if ng == DVec3::ZERO {
-                        continue;
-                    }
-                    if ng.dot(dirs[j]) > 0.0 {
-                        ng = -ng;
-                    }
-                    let mut n = ng;
-                    if let Some(normals) = &mesh.normals {
-                        let [a, b, c] = mesh.indices[tri];
-                        let ns = (1.0 - u - v) * to_d(normals[a as usize])
-                            + u * to_d(normals[b as usize])
-                            + v * to_d(normals[c as usize]);
-                        let ns = ns.normalize_or_zero();
-                        // Interpolated normals are oriented like the geometry; follow the flip,
-                        // and fall back to the geometric normal where they disagree with it.
-                        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-                        if ns != DVec3::ZERO {
-                            n = ns;
-                        }
-                    }
-                    let i = base + j;
-                    let x = point + offset_at(offset, rel) * ng;
-                    row[i] = Some(Surface {
-                        receiver: Receiver {
-                            x,
-                            n,
-                            key: (y as u64 * w as u64) * spp as u64 + i as u64,
-                        },
-                        point,
-                        ng,
-                        albedo: mesh.albedo,
-                    });
-                }
-            }
-            progress(1);
-        });
+    let all = 0..w as usize * h as usize;
     GBuffer {
         width: w,
         height: h,
         spp,
-        samples,
+        samples: trace_pixels(scene, embree, geom_mesh, spp, all, progress),
     }
+}
+
+/// The samples of the pixels `pixels` (row-major indices) alone, as [`trace`] would give
+/// them: `[(p - pixels.start) * spp + k]`. The range must start and end at a whole row or
+/// at a pixel whose first sample is a multiple of 16 within its row (see
+/// [`super::tiles::plan`]), so that every ray meets Embree in the same 16-wide packet as in
+/// a full trace and the result is the same bit for bit. `progress(1)` once per row ended.
+///
+/// # Panics
+/// If the range breaks that rule or leaves the image.
+pub fn trace_pixels(
+    scene: &Scene,
+    embree: &EmbreeScene,
+    geom_mesh: &[usize],
+    spp: u32,
+    pixels: std::ops::Range<usize>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<Option<Surface>> {
+    let cam = PinholeCamera::new(&scene.camera);
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let spp = spp.max(1);
+    let row_len = (w * spp) as usize;
+    let (first, end) = (pixels.start * spp as usize, pixels.end * spp as usize);
+    assert!(
+        end <= row_len * h as usize && first <= end,
+        "pixels beyond the image"
+    );
+    assert!(
+        (first % row_len) % 16 == 0 && (end % row_len == 0 || (end % row_len) % 16 == 0),
+        "a tile must start and end on a packet boundary"
+    );
+    let mut samples = vec![None; end - first];
+    // The pieces of rows in the range: (row, first sample within the row, its samples).
+    let mut pieces = Vec::new();
+    let mut rest = samples.as_mut_slice();
+    let mut at = first;
+    while !rest.is_empty() {
+        let (y, a) = (at / row_len, at % row_len);
+        let n = (row_len - a).min(rest.len());
+        let (piece, tail) = rest.split_at_mut(n);
+        pieces.push((y, a, piece));
+        rest = tail;
+        at += n;
+    }
+    let origin = scene.origin;
+    let eye_d = cam.eye() - origin;
+    let eye = eye_d.as_vec3().to_array();
+    pieces.into_par_iter().for_each(|(y, a, row)| {
+        let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
+        let mut dirs = [DVec3::ZERO; 16];
+        let row_end = a + row.len();
+        for base in (a..row_end).step_by(16) {
+            let count = (row_end - base).min(16);
+            for j in 0..count {
+                let i = base + j;
+                let (px, k) = ((i / spp as usize) as u32, (i % spp as usize) as u32);
+                let pixel = y as u64 * w as u64 + px as u64;
+                let (jx, jy) = subpixel(spp, k, pixel);
+                let d = cam.direction(px as f64 + jx, y as f64 + jy);
+                dirs[j] = d;
+                rays[j] = Ray::new(eye, d.as_vec3().to_array(), 0.0, f32::INFINITY);
+            }
+            let hits = embree.intersect16(&rays[..count]);
+            for j in 0..count {
+                let Some(hit) = hits[j] else { continue };
+                let mesh: &Mesh = &scene.meshes[geom_mesh[hit.geom_id as usize]];
+                let tri = hit.prim_id as usize;
+                let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
+                let (u, v) = (hit.u as f64, hit.v as f64);
+                // The hit point from the triangle's own vertices, in f64: it lies on the
+                // triangle to rounding, which eye + t dir in f32 would not.
+                let rel = plane_hit(eye_d, dirs[j], [v0, v1, v2])
+                    .unwrap_or_else(|| v0 + u * (v1 - v0) + v * (v2 - v0));
+                let point = origin + rel;
+                let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+                if ng == DVec3::ZERO {
+                    continue;
+                }
+                if ng.dot(dirs[j]) > 0.0 {
+                    ng = -ng;
+                }
+                let mut n = ng;
+                if let Some(normals) = &mesh.normals {
+                    let [a, b, c] = mesh.indices[tri];
+                    let ns = (1.0 - u - v) * to_d(normals[a as usize])
+                        + u * to_d(normals[b as usize])
+                        + v * to_d(normals[c as usize]);
+                    let ns = ns.normalize_or_zero();
+                    // Interpolated normals are oriented like the geometry; follow the flip,
+                    // and fall back to the geometric normal where they disagree with it.
+                    let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+                    if ns != DVec3::ZERO {
+                        n = ns;
+                    }
+                }
+                let i = base + j;
+                let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
+                let x = point + hit_offset(mag, rel, origin, ng) * ng;
+                row[i - a] = Some(Surface {
+                    receiver: Receiver {
+                        x,
+                        n,
+                        key: (y as u64 * w as u64) * spp as u64 + i as u64,
+                        geom: hit.geom_id,
+                        prim: hit.prim_id,
+                    },
+                    point,
+                    ng,
+                    albedo: mesh.albedo,
+                });
+            }
+        }
+        if row_end == row_len {
+            progress(1);
+        }
+    });
+    samples
 }

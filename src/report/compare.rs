@@ -283,7 +283,7 @@ pub fn compare(
     let per_light: Vec<Occluders> = scene
         .lights
         .iter()
-        .map(|l| occluders_for(scene, l, &receivers))
+        .map(|l| crate::shadows::mounted::without_holders(occluders_for(scene, l, &receivers), l))
         .collect();
     let light_occluders = per_light
         .iter()

@@ -142,7 +142,8 @@ pub fn load_with_report(path: &Path) -> Result<(Scene, LoadReport), SceneError> 
     if path.is_dir() {
         return Err(io_err(ErrorKind::NotAFile));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| io_err(ErrorKind::Io(e)))?;
+    let text = crate::files::read_text(path, crate::files::MAX_SCENE_BYTES)
+        .map_err(|e| io_err(ErrorKind::Io(e)))?;
     let base = path.parent().unwrap_or(Path::new(""));
     load_str_with_report(&text, base, path)
 }

@@ -41,10 +41,11 @@ impl ObjError {
 /// Reads, validates and triangulates `path`. Warnings (missing or bad MTL, dropped
 /// normals) are appended to `warnings`.
 pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>, ObjError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ObjError {
-        line: None,
-        message: format!("cannot read: {e}: expected a readable OBJ file"),
-    })?;
+    let text =
+        crate::files::read_text(path, crate::files::MAX_OBJ_BYTES).map_err(|e| ObjError {
+            line: None,
+            message: format!("cannot read: {e}: expected a readable OBJ file"),
+        })?;
     validate(&text)?;
 
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -57,7 +58,16 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     };
     let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |p| {
         let full = dir.join(p);
-        let r = tobj::load_mtl(&full);
+        // Our own read (regular files only, capped), then tobj's parser.
+        let r = match crate::files::read_text(&full, crate::files::MAX_MTL_BYTES) {
+            Ok(text) => tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())),
+            Err(e) => {
+                mtl_failures
+                    .borrow_mut()
+                    .push((full.clone(), e.to_string()));
+                return Err(tobj::LoadError::OpenFileFailed);
+            }
+        };
         if let Err(e) = &r {
             mtl_failures.borrow_mut().push((full, e.to_string()));
         }

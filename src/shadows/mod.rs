@@ -3,6 +3,7 @@
 //! integrated in closed form) or by Embree point sampling.
 
 pub mod analytic;
+pub mod mounted;
 pub mod sampled;
 
 use glam::DVec3;
@@ -21,6 +22,25 @@ pub struct Receiver {
     pub n: DVec3,
     /// Random-number key.
     pub key: u64,
+    /// Embree geometry ID of the triangle the receiver lies on, or
+    /// [`crate::embree::NO_EXCLUSION`] for a point on no triangle (probe points): its sampled
+    /// shadow rays never hit that triangle (`prim` of geometry `geom`).
+    pub geom: u32,
+    /// Primitive ID of that triangle within its geometry.
+    pub prim: u32,
+}
+
+impl Receiver {
+    /// A receiver on no particular triangle.
+    pub fn free(x: DVec3, n: DVec3, key: u64) -> Receiver {
+        Receiver {
+            x,
+            n,
+            key,
+            geom: crate::embree::NO_EXCLUSION,
+            prim: crate::embree::NO_EXCLUSION,
+        }
+    }
 }
 
 /// Which candidate-selection structure the analytic method clips against.

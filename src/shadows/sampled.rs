@@ -17,6 +17,15 @@ use crate::light::{Emission, LinearLight};
 use crate::rng;
 use crate::scene::Sampling;
 
+/// Shadow rays end this fraction of their length short of the light point (pbrt's
+/// `1 - ShadowEpsilon`): a surface that holds the light (a strip flush with a ceiling, lying
+/// in a floor, recessed into a box face) meets the ray at the light point itself, where f32
+/// intersection may or may not count it; the light model's rule (README, Light model) is that
+/// such a surface does not hide its own light, which the analytic side follows by skipping
+/// triangles whose plane contains the light. Occluders closer to the light than 1e-4 of the
+/// receiver's distance to it are therefore not seen.
+pub const SHADOW_EPSILON: f32 = 1e-4;
+
 /// Rays per stream call: enough for Embree to find coherence, small enough to stay in
 /// cache (48 bytes a ray).
 const STREAM: usize = 4096;
@@ -92,6 +101,7 @@ pub fn shade_at(
                 counts.clear();
                 counts.resize(rs.len() * nl, (0, 0));
                 for (i, r) in rs.iter().enumerate() {
+                    let own = scene.triangle_key(r.geom, r.prim);
                     let kx = kernel_x.map_or(r.x, |k| k[item * per_item + i]);
                     for (li, l) in lights.iter().enumerate() {
                         let slot = (i * nl + li) as u32;
@@ -114,16 +124,17 @@ pub fn shade_at(
                             counts[slot as usize].0 += 1;
                             let contrib = scale * f * cos_d / (d2 * d);
                             let dir = (p - r.x).as_vec3().to_array();
-                            let Ok(ray) = ShadowRay::try_new(org, dir, 0.0, 1.0) else {
+                            let Ok(ray) = ShadowRay::try_new(org, dir, 0.0, 1.0 - SHADOW_EPSILON)
+                            else {
                                 continue;
                             };
-                            rays.push(ray);
+                            rays.push(ray.excluding(own));
                             pend.push(Pending { slot, contrib });
                         }
                     }
                 }
                 for chunk in rays.chunks_mut(STREAM) {
-                    scene.occluded_stream(chunk, true);
+                    scene.occluded_stream_excluding(chunk, true);
                 }
                 // Sum in sample order per slot: deterministic whatever the thread count.
                 for (ray, p) in rays.iter().zip(pend.iter()) {

@@ -218,11 +218,7 @@ fn vs_sampled(
     let receivers: Vec<Receiver> = recv
         .iter()
         .enumerate()
-        .map(|(i, &(x, n))| Receiver {
-            x,
-            n,
-            key: i as u64,
-        })
+        .map(|(i, &(x, n))| Receiver::free(x, n, i as u64))
         .collect();
     let lights = [light.clone()];
     let res = sampled::shade(

@@ -1,0 +1,241 @@
+//! Tiles and the memory a render needs.
+//!
+//! A render runs tile by tile (primary rays of the tile's pixels, their receivers, the
+//! shadow pass, shading into the frame), so that the per-sample state (surfaces, receivers,
+//! per-light irradiance) is bounded by the tile, not by pixels x spp x lights. A tile is a
+//! band of whole rows, or a piece of one row when a row alone is too large; it holds at most
+//! [`TILE_SAMPLES`] pixel samples and [`TILE_BYTES`] of per-sample state. The default
+//! 640 x 480 frame at 1 sample per pixel is one tile. The image is the same bit for bit
+//! whatever the tiling: every sample keeps its key (pixel and subsample), and tiles split
+//! rows only on Embree packet boundaries.
+//!
+//! What tiling cannot bound (the frame itself, the Embree scene) is estimated before any
+//! allocation by [`estimate`] and checked against the memory available by [`check`].
+
+use std::ops::Range;
+
+use super::primary::Surface;
+use crate::scene::Scene;
+use crate::shadows::Receiver;
+
+/// Most pixel samples in one tile (2^20).
+pub const TILE_SAMPLES: u64 = 1 << 20;
+
+/// Most bytes of per-sample state in one tile (1 GiB): with many lights, fewer samples.
+pub const TILE_BYTES: u64 = 1 << 30;
+
+/// Bytes the Embree scene takes per triangle, an upper estimate (vertex and index copies
+/// and the medium-quality BVH; measured about 100 on the teapot grid).
+pub const EMBREE_BYTES_PER_TRIANGLE: u64 = 160;
+
+/// Bytes of per-sample state with `lights` lights: the sample's surface, its receiver and
+/// index, the shading's reverse index, and per light the irradiance and visible fraction.
+pub fn bytes_per_sample(lights: usize) -> u64 {
+    (std::mem::size_of::<Option<Surface>>() + std::mem::size_of::<Receiver>() + 8) as u64
+        + 16 * lights as u64
+}
+
+/// Pixel samples per tile with `lights` lights: [`TILE_SAMPLES`], fewer where the lights'
+/// per-sample state would pass [`TILE_BYTES`]; at least one.
+pub fn tile_samples(lights: usize) -> u64 {
+    (TILE_BYTES / bytes_per_sample(lights)).clamp(1, TILE_SAMPLES)
+}
+
+/// The tiles of a `width` x `height` image at `spp` samples per pixel, each at most
+/// `max_samples` samples where a tile of one pixel allows: row-major pixel ranges, in order,
+/// covering the image. A tile is whole rows when a row fits, else a piece of one row whose
+/// samples start at a multiple of 16 within the row (the packets of `primary::trace`).
+pub fn plan(width: u32, height: u32, spp: u32, max_samples: u64) -> Vec<Range<usize>> {
+    let (w, h, spp) = (width as u64, height as u64, spp.max(1) as u64);
+    let max = max_samples.max(1);
+    let row = w * spp;
+    let mut tiles = Vec::new();
+    if w == 0 || h == 0 {
+        return tiles;
+    }
+    if row <= max {
+        let rows = max / row;
+        let mut y = 0;
+        while y < h {
+            let end = (y + rows).min(h);
+            tiles.push((y * w) as usize..(end * w) as usize);
+            y = end;
+        }
+    } else {
+        // Pixels per piece: a multiple of g, so that each piece starts on a 16-sample
+        // boundary of its row.
+        let g = 16 / gcd(spp, 16);
+        let piece = ((max / spp) / g * g).max(g);
+        for y in 0..h {
+            let mut x = 0;
+            while x < w {
+                let end = (x + piece).min(w);
+                tiles.push((y * w + x) as usize..(y * w + end) as usize);
+                x = end;
+            }
+        }
+    }
+    tiles
+}
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// What a render will allocate beyond the loaded scene, in bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Estimate {
+    /// The frame (linear RGB, f32) and its encoded copy.
+    pub frame: u64,
+    /// The Embree scene.
+    pub embree: u64,
+    /// One tile's per-sample state.
+    pub tile: u64,
+}
+
+impl Estimate {
+    /// The sum.
+    pub fn total(&self) -> u64 {
+        self.frame + self.embree + self.tile
+    }
+}
+
+/// The memory a render of `scene` at `spp` will allocate beyond the scene itself (the
+/// analytic method's buffers, which depend on the occluders, are not counted).
+pub fn estimate(scene: &Scene, spp: u32) -> Estimate {
+    let (w, h) = (scene.camera.width as u64, scene.camera.height as u64);
+    let px = w * h;
+    let samples = (px * spp.max(1) as u64).min(tile_samples(scene.lights.len()));
+    let triangles: u64 = scene.meshes.iter().map(|m| m.indices.len() as u64).sum();
+    Estimate {
+        // f32 RGB, plus the encoder's copy (f32 RGB for EXR; sRGB bytes for PNG are less).
+        frame: px * 24,
+        embree: triangles * EMBREE_BYTES_PER_TRIANGLE,
+        tile: samples * bytes_per_sample(scene.lights.len()),
+    }
+}
+
+/// A render that would not fit.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the render needs an estimated {} (frame {}, Embree scene {}, one tile {}), more than the {} \
+     {}: expected a smaller image or fewer triangles (tiles bound the rest)",
+    gib(.estimate.total()), gib(.estimate.frame), gib(.estimate.embree), gib(.estimate.tile),
+    gib(*.limit), .limit_source
+)]
+pub struct TooLarge {
+    /// The estimate.
+    pub estimate: Estimate,
+    /// The limit, bytes.
+    pub limit: u64,
+    /// Where the limit came from.
+    pub limit_source: String,
+}
+
+fn gib(b: u64) -> String {
+    format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64)
+}
+
+/// The memory this process may still allocate, bytes, and where the figure comes from: the
+/// smaller of the kernel's `MemAvailable` and the cgroup's `memory.max` less its
+/// `memory.current`. None where neither can be read.
+pub fn available_memory() -> Option<(u64, String)> {
+    let mut best: Option<(u64, String)> = None;
+    let mut consider = |bytes: u64, what: &str| {
+        if best.as_ref().is_none_or(|(b, _)| bytes < *b) {
+            best = Some((bytes, what.to_string()));
+        }
+    };
+    if let Ok(text) = std::fs::read_to_string("/proc/meminfo") {
+        if let Some(kb) = text
+            .lines()
+            .find_map(|l| l.strip_prefix("MemAvailable:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        {
+            consider(kb * 1024, "available memory (MemAvailable, /proc/meminfo)");
+        }
+    }
+    let read = |p: &str| {
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|t| t.trim().parse::<u64>().ok())
+    };
+    if let (Some(max), Some(cur)) = (
+        read("/sys/fs/cgroup/memory.max"),
+        read("/sys/fs/cgroup/memory.current"),
+    ) {
+        consider(
+            max.saturating_sub(cur),
+            "memory left in the cgroup (/sys/fs/cgroup/memory.max)",
+        );
+    }
+    best
+}
+
+/// Checks the estimate of a render against `limit` (bytes and its source), or against the
+/// memory available when `limit` is None.
+pub fn check(scene: &Scene, spp: u32, limit: Option<(u64, String)>) -> Result<Estimate, TooLarge> {
+    let estimate = estimate(scene, spp);
+    if let Some((limit, limit_source)) = limit.or_else(available_memory) {
+        if estimate.total() > limit {
+            return Err(TooLarge {
+                estimate,
+                limit,
+                limit_source,
+            });
+        }
+    }
+    Ok(estimate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn covers(tiles: &[Range<usize>], pixels: usize) -> bool {
+        let mut at = 0;
+        for t in tiles {
+            if t.start != at || t.end <= t.start {
+                return false;
+            }
+            at = t.end;
+        }
+        at == pixels
+    }
+
+    #[test]
+    fn the_default_frame_is_one_tile() {
+        assert_eq!(plan(640, 480, 1, tile_samples(1)), vec![0..640 * 480]);
+    }
+
+    #[test]
+    fn tiles_cover_the_image_within_the_limit() {
+        for (w, h, spp, max) in [
+            (7, 5, 1, 14),
+            (7, 5, 3, 20),
+            (640, 480, 4096, 1 << 20),
+            (33, 2, 5, 16),
+            (10, 3, 1, 1),
+        ] {
+            let t = plan(w, h, spp, max);
+            assert!(covers(&t, (w * h) as usize), "{w}x{h} spp {spp} max {max}");
+            let row = (w * spp) as usize;
+            for r in &t {
+                let n = r.len() * spp as usize;
+                let g = 16 / gcd(spp as u64, 16) as usize;
+                assert!(n as u64 <= max || r.len() == g.min(w as usize), "{r:?}");
+                assert_eq!((r.start * spp as usize % row) % 16, 0, "{r:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn many_lights_make_smaller_tiles() {
+        assert_eq!(tile_samples(1), TILE_SAMPLES);
+        assert!(tile_samples(10_000) * bytes_per_sample(10_000) <= TILE_BYTES);
+    }
+}
