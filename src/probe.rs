@@ -136,10 +136,16 @@ pub fn probe(
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let d = opts
-                .offset
-                .unwrap_or_else(|| primary::point_offset(scene, p.x, p.n));
-            Receiver::free(p.x + d * p.n, p.n, i as u64)
+            // The renderer's receiver by default (offset, then rounded to Embree's f32
+            // origin); exactly the distance asked for otherwise.
+            let x = match opts.offset {
+                Some(d) => p.x + d * p.n,
+                None => {
+                    let d = primary::point_offset(scene, p.x, p.n);
+                    scene.origin + primary::snap_f32(p.x - scene.origin + d * p.n)
+                }
+            };
+            Receiver::free(x, p.n, i as u64)
         })
         .collect();
     // Visibility is tested from the moved point; the irradiance kernel is evaluated at the

@@ -367,3 +367,51 @@ fn scene_keeps_device_alive() {
     drop(builder);
     drop(scene);
 }
+
+/// The receiver-exclusion filter (issue 13, item 1): a shadow ray made `excluding` a
+/// triangle never hits that one, and still hits every other; the plain stream excludes
+/// nothing; keys number triangles across geometries.
+#[test]
+fn excluding_stream_skips_only_the_named_triangle() {
+    let device = Device::new().unwrap();
+    let mut b = device.scene_builder().unwrap();
+    // Geometry 0: a decoy. Geometry 1: two stacked squares' worth of triangles at z = 1, 2.
+    b.add_triangles(
+        &[[10.0, 10.0, 0.0], [11.0, 10.0, 0.0], [10.0, 11.0, 0.0]],
+        &[[0, 1, 2]],
+    )
+    .unwrap();
+    let g = b
+        .add_triangles(
+            &[
+                [-1.0, -1.0, 1.0],
+                [1.0, -1.0, 1.0],
+                [0.0, 1.0, 1.0],
+                [-1.0, -1.0, 2.0],
+                [1.0, -1.0, 2.0],
+                [0.0, 1.0, 2.0],
+            ],
+            &[[0, 1, 2], [3, 4, 5]],
+        )
+        .unwrap();
+    let scene = b.commit().unwrap();
+    let (k0, k1) = (scene.triangle_key(g, 0), scene.triangle_key(g, 1));
+    assert_eq!((k0, k1), (1, 2));
+    assert_eq!(scene.triangle_key(g, 2), penumbra::embree::NO_EXCLUSION);
+    assert_eq!(scene.triangle_key(7, 0), penumbra::embree::NO_EXCLUSION);
+    // Up from z = 0.5 through both; up from 1.5 through the upper one only.
+    let up = |z: f32, tfar: f32| ShadowRay::new([0.0, 0.0, z], [0.0, 0.0, 1.0], 0.0, tfar);
+    let mut rays = vec![
+        up(0.5, 1.0),               // the lower triangle alone, not excluded
+        up(0.5, 1.0).excluding(k0), // the lower triangle alone, excluded: clear
+        up(0.5, 2.0).excluding(k0), // both, the lower excluded: the upper stops it
+        up(1.5, 1.0).excluding(k1), // the upper alone, excluded: clear
+        up(1.5, 1.0).excluding(k0), // the upper, another excluded: stopped
+    ];
+    let mut plain = rays.clone();
+    scene.occluded_stream_excluding(&mut rays, true);
+    let got: Vec<bool> = rays.iter().map(ShadowRay::is_occluded).collect();
+    assert_eq!(got, [true, false, true, false, true]);
+    scene.occluded_stream(&mut plain, true);
+    assert!(plain.iter().all(ShadowRay::is_occluded));
+}

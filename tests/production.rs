@@ -94,13 +94,14 @@ fn a_huge_ground_plane_or_a_far_fixture_changes_nothing() {
 }
 
 /// Item 1, Embree's side: a shadow ray leaving a triangle 1e6 across must not hit that
-/// triangle again (f32 error of 0.06 near the origin): the lit floor stays lit.
+/// triangle again (f32 error of 0.06 near the origin): the lit floor stays lit. The plane
+/// is tilted, so that its vertices' coordinates carry f32 error in every axis.
 #[test]
 fn a_huge_triangle_does_not_shadow_itself() {
     let s = load(
-        "[camera]\neye = [0, -3, 2]\nlook_at = [0, 0, 0]\nwidth = 24\nheight = 18\n\
-         [[light]]\na = [-1, 0, 2]\nb = [1, 0, 2]\n\
-         [[mesh]]\ntriangles = [[[-1e6, -1e6, 0], [1e6, -1e6, 0], [0, 1e6, 0]]]\n",
+        "[camera]\neye = [0, -3, 2.5]\nlook_at = [0, 0, 0.15]\nwidth = 24\nheight = 18\n\
+         [[light]]\na = [-1, 0, 2.2]\nb = [1, 0, 2.2]\n\
+         [[mesh]]\ntriangles = [[[-1e6, -1e6, -500000.3], [1e6, -1e6, 100000.7], [0, 1e6, 200000.1]]]\n",
     );
     let p = render::prepare(&s).unwrap();
     let g = primary::trace(&s, &p.embree, &p.geom_mesh, 1, &|_| {});
@@ -204,5 +205,100 @@ fn a_render_larger_than_memory_is_refused_up_front() {
             && e.contains("frame 6.00 GiB")
             && e.contains("1.00 GiB limit given"),
         "{e}"
+    );
+}
+
+/// Item 3: at a concave crease where the floor's edge meets a wall (the Cornell box's
+/// floor and walls, coordinates as in its OBJ), both methods see the same receiver, so no
+/// floor receiver is dark in analytic and lit in sampled, and sampled converges there as N
+/// grows. Before, receivers a hair behind the wall in f64 rounded to its front in f32.
+#[test]
+fn concave_creases_agree_between_methods() {
+    let quad = |q: [[f64; 3]; 4]| {
+        format!(
+            "[{:?}, {:?}, {:?}], [{:?}, {:?}, {:?}],\n",
+            q[0], q[1], q[2], q[0], q[2], q[3]
+        )
+    };
+    let mut tris = String::new();
+    for q in [
+        [
+            [-1.01, 0.0, 0.99],
+            [1.0, 0.0, 0.99],
+            [1.0, 0.0, -1.04],
+            [-0.99, 0.0, -1.04],
+        ],
+        [
+            [-1.02, 1.99, 0.99],
+            [-1.02, 1.99, -1.04],
+            [1.0, 1.99, -1.04],
+            [1.0, 1.99, 0.99],
+        ],
+        [
+            [-0.99, 0.0, -1.04],
+            [1.0, 0.0, -1.04],
+            [1.0, 1.99, -1.04],
+            [-1.02, 1.99, -1.04],
+        ],
+        [
+            [1.0, 0.0, -1.04],
+            [1.0, 0.0, 0.99],
+            [1.0, 1.99, 0.99],
+            [1.0, 1.99, -1.04],
+        ],
+        [
+            [-1.01, 0.0, 0.99],
+            [-0.99, 0.0, -1.04],
+            [-1.02, 1.99, -1.04],
+            [-1.02, 1.99, 0.99],
+        ],
+    ] {
+        tris += &quad(q);
+    }
+    let s = load(&format!(
+        "[camera]\neye = [0, 1, 3.9]\nlook_at = [0, 1, 0]\nup = [0, 1, 0]\nfov_deg = 40\n\
+         width = 320\nheight = 320\n\
+         [[light]]\na = [-0.3, 1.9, 0]\nb = [0.3, 1.9, 0]\nintensity = 2\n\
+         [[mesh]]\ntriangles = [\n{tris}]\n"
+    ));
+    let p = render::prepare(&s).unwrap();
+    let g = primary::trace(&s, &p.embree, &p.geom_mesh, 1, &|_| {});
+    // The floor's receivers near the right wall's crease.
+    let (receivers, _) = g.receivers();
+    let receivers: Vec<_> = receivers
+        .into_iter()
+        .filter(|r| r.x.y < 0.01 && r.x.x > 0.9)
+        .collect();
+    assert!(receivers.len() > 100);
+    let exact = render::shadow_pass(&s, &p, &receivers, &analytic()).unwrap();
+    let emax = exact.irradiance.iter().cloned().fold(0.0, f64::max);
+    let err = |n: u32| -> f64 {
+        let m = Method::Sampled {
+            samples: n,
+            sampling: Sampling::Regular,
+        };
+        let r = render::shadow_pass(&s, &p, &receivers, &m).unwrap();
+        let dark_lit = exact
+            .irradiance
+            .iter()
+            .zip(&r.irradiance)
+            .filter(|(&a, &b)| a == 0.0 && b > 0.1 * emax)
+            .count();
+        assert_eq!(
+            dark_lit, 0,
+            "N = {n}: receivers dark in analytic, lit in sampled"
+        );
+        exact
+            .irradiance
+            .iter()
+            .zip(&r.irradiance)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+            / emax
+    };
+    let (coarse, fine) = (err(64), err(1024));
+    assert!(
+        fine < coarse / 4.0,
+        "max error {coarse} at N = 64, {fine} at N = 1024"
     );
 }

@@ -553,6 +553,7 @@ impl SceneBuilder {
         Ok(Scene {
             scene: self.scene,
             geom_base: self.geom_base,
+            triangle_total: self.triangle_total as u32,
         })
     }
 }
@@ -719,6 +720,8 @@ pub struct Scene {
     scene: RawScene,
     /// See [`SceneBuilder`]'s field of the same name.
     geom_base: Vec<u32>,
+    /// Triangles in all (below [`NO_EXCLUSION`], checked as they are added).
+    triangle_total: u32,
 }
 
 impl fmt::Debug for Scene {
@@ -991,7 +994,7 @@ impl Scene {
             .geom_base
             .get(geom as usize + 1)
             .copied()
-            .unwrap_or(NO_EXCLUSION);
+            .unwrap_or(self.triangle_total);
         match base.checked_add(prim) {
             Some(k) if base != NO_EXCLUSION && k < next => k,
             _ => NO_EXCLUSION,

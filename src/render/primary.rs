@@ -43,19 +43,97 @@ pub fn plane_hit(eye: DVec3, dir: DVec3, v: [DVec3; 3]) -> Option<DVec3> {
 /// Embree's own error against the receiver's triangle, which grows with the triangle, is left
 /// to the shadow rays' exclusion of that triangle ([`crate::shadows::Receiver::geom`]).
 /// `4 f32::MIN_POSITIVE` keeps the f32 origin off the surface where the point underflows.
-pub fn hit_offset(mag: DVec3, rel: DVec3, origin: DVec3, ng: DVec3) -> f64 {
-    let interp = gamma(7.0, f64::EPSILON / 2.0) * mag;
+/// Last, the analytic side computes in f64 in each light's frame, whose coordinates span the
+/// scene (`scene_size`, its bounding-box diagonal, lights included): 1024 f64 roundings of
+/// that size (1.1e-13 of it) keep the receiver clear of its own plane there, and clear of
+/// the 64-rounding margin by which `shadows::analytic::occluders_for` decides that a plane
+/// cannot shadow a receiver. At 2e6 units that term is 2e-7.
+pub fn hit_offset(mag: DVec3, rel: DVec3, origin: DVec3, ng: DVec3, scene_size: f64) -> f64 {
+    let analytic = 1024.0 * (f64::EPSILON / 2.0) * scene_size;
+    let interp = gamma(7.0, f64::EPSILON / 2.0) * mag + DVec3::splat(analytic);
     let world = gamma(3.0, f64::EPSILON / 2.0) * (origin.abs() + rel.abs());
     let embree = gamma(7.0, f32::EPSILON as f64 / 2.0) * rel.abs();
     let e = interp + world + embree + DVec3::splat(4.0 * f32::MIN_POSITIVE as f64);
     ng.abs().dot(e)
 }
 
+/// How far a hit point may stray within its plane from where it belongs, for [`inset`]:
+/// the f32 rounding of Embree's copy of it (gamma(7) of f32 of its largest coordinate) and
+/// the analytic side's f64 term of [`hit_offset`].
+pub fn in_plane_error(rel: DVec3, scene_size: f64) -> f64 {
+    gamma(7.0, f32::EPSILON as f64 / 2.0) * rel.abs().max_element()
+        + 1024.0 * (f64::EPSILON / 2.0) * scene_size
+}
+
+/// The point `p` of the plane of triangle `v`, moved inside the triangle until it is at
+/// least `eps` from each edge (to the centroid when the triangle is too small for that).
+/// Embree's f32 intersection reports a hit a little beyond a triangle's edge; at a concave
+/// crease (a floor meeting a wall along its edge, as in the Cornell box) that point lies a
+/// hair behind the wall, where the analytic side sees it shadowed and Embree, unable to
+/// resolve the wall at distance zero, sees it lit. Inside its triangle by more than the
+/// rounding, the receiver is in front of the wall for both. A point already inside is
+/// returned unchanged.
+pub fn inset(p: DVec3, v: [DVec3; 3], eps: f64) -> DVec3 {
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let n2 = n.length_squared();
+    if !(n2 > 0.0) || !n2.is_finite() {
+        return p;
+    }
+    let area2 = n2.sqrt();
+    let mut b = [0.0; 3];
+    let mut d = [0.0; 3];
+    for i in 0..3 {
+        let (a, c) = (v[(i + 1) % 3], v[(i + 2) % 3]);
+        b[i] = (c - a).cross(p - a).dot(n) / n2;
+        // The distance eps as a barycentric: eps over the height onto edge i.
+        d[i] = eps * (c - a).length() / area2;
+    }
+    if (0..3).all(|i| b[i] >= d[i]) {
+        return p;
+    }
+    let dsum = d[0] + d[1] + d[2];
+    let b = if dsum >= 1.0 {
+        [1.0 / 3.0; 3]
+    } else {
+        let c = b.map(|x| x.max(0.0));
+        let c = [0, 1, 2].map(|i| c[i].max(d[i]) - d[i]);
+        let csum = c[0] + c[1] + c[2];
+        if !(csum > 0.0) {
+            [1.0 / 3.0; 3]
+        } else {
+            [0, 1, 2].map(|i| d[i] + c[i] * (1.0 - dsum) / csum)
+        }
+    };
+    b[0] * v[0] + b[1] * v[1] + b[2] * v[2]
+}
+
+/// The scene's size for [`hit_offset`]: its bounding-box diagonal, lights included (0 when
+/// not finite).
+pub fn scene_size(scene: &Scene) -> f64 {
+    let (lo, hi) = scene.bounds();
+    let d = (hi - lo).length();
+    if d.is_finite() {
+        d
+    } else {
+        0.0
+    }
+}
+
+/// `rel` (relative to the scene origin) rounded to the f32 point Embree's shadow rays start
+/// from, so that the analytic side tests the very point the sampled side traces from: at a
+/// concave crease, a receiver a hair behind the adjacent wall in f64 may round to its front
+/// in f32, and the two methods would disagree there at any sample count. [`hit_offset`]
+/// keeps the rounded point on the side its shadow rays leave.
+#[inline]
+pub fn snap_f32(rel: DVec3) -> DVec3 {
+    rel.as_vec3().as_dvec3()
+}
+
 /// The offset of a point `p` on no known triangle (probe points): [`hit_offset`] of the
 /// point alone.
 pub fn point_offset(scene: &Scene, p: DVec3, n: DVec3) -> f64 {
     let rel = p - scene.origin;
-    hit_offset(rel.abs(), rel, scene.origin, n)
+    hit_offset(rel.abs(), rel, scene.origin, n, scene_size(scene))
 }
 
 /// One visible surface sample.
@@ -184,6 +262,7 @@ pub fn trace_pixels(
     }
     let origin = scene.origin;
     let eye_d = cam.eye() - origin;
+    let size = scene_size(scene);
     let eye = eye_d.as_vec3().to_array();
     pieces.into_par_iter().for_each(|(y, a, row)| {
         let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
@@ -211,6 +290,7 @@ pub fn trace_pixels(
                 // triangle to rounding, which eye + t dir in f32 would not.
                 let rel = plane_hit(eye_d, dirs[j], [v0, v1, v2])
                     .unwrap_or_else(|| v0 + u * (v1 - v0) + v * (v2 - v0));
+                let rel = inset(rel, [v0, v1, v2], in_plane_error(rel, size));
                 let point = origin + rel;
                 let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
                 if ng == DVec3::ZERO {
@@ -235,7 +315,7 @@ pub fn trace_pixels(
                 }
                 let i = base + j;
                 let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
-                let x = point + hit_offset(mag, rel, origin, ng) * ng;
+                let x = origin + snap_f32(rel + hit_offset(mag, rel, origin, ng, size) * ng);
                 row[i - a] = Some(Surface {
                     receiver: Receiver {
                         x,

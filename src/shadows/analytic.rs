@@ -198,10 +198,11 @@ pub fn receiver_bounds(rs: &[Receiver]) -> (DVec3, DVec3) {
 /// A triangle cannot shadow any such receiver when its plane has both light ends strictly
 /// on one side and the whole receiver box strictly on the same side: the open segment from
 /// a receiver to a light point then lies strictly on that side and never meets the plane.
-/// "Strictly" means by more than 1e-9 of the scene's size (times the plane normal's
-/// length): the f64 evaluation of a signed distance from exact f32 vertices errs by a few
-/// ulps of the coordinates, far below that, and the receiver offset (1e-5 of the scene's
-/// size) keeps receivers above their own surface by far more. A mesh is dropped when none
+/// "Strictly" means by more than 64 f64 roundings of the scene's size (times the plane
+/// normal's length): the f64 evaluation of a signed distance from exact f32 vertices errs
+/// by a few ulps of the coordinates, below that, and the receiver offset
+/// (`render::primary::hit_offset`, at least 1024 roundings of the scene's size) keeps
+/// receivers above their own surface by more. A mesh is dropped when none
 /// of its triangles can shadow; degenerate triangles count as able to, conservatively.
 pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver]) -> Occluders {
     let (lo, hi) = receiver_bounds(receivers);
@@ -210,7 +211,7 @@ pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver])
         return Occluders::default();
     }
     let (slo, shi) = scene.bounds();
-    let margin = 1e-9 * (shi - slo).length().max(1.0);
+    let margin = 64.0 * (f64::EPSILON / 2.0) * (shi - slo).length().max(1.0);
     let corners: Vec<DVec3> = (0..8)
         .map(|k| {
             DVec3::new(

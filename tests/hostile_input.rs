@@ -1,0 +1,195 @@
+//! Hostile and careless input (issue 13, items 5-7): non-regular files, an unbounded
+//! thread count, an output path that cannot be written. Each ends in exit 2 with a message
+//! naming the cause, within seconds, and no hang.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 32\nheight = 24\n\
+                     [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
+
+/// Runs penumbra with a deadline (a hang fails the test instead of blocking it).
+fn run(args: &[&str], deadline: Duration) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_penumbra"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if t.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?}: still running after {deadline:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Exit 2 within `secs` seconds, with every needle on stderr and no panic.
+fn fails_fast(args: &[&str], secs: u64, needles: &[&str]) -> String {
+    let out = run(args, Duration::from_secs(secs));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: stderr:\n{err}");
+    assert!(!err.contains("panicked"), "{args:?}:\n{err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks `{n}`:\n{err}");
+    }
+    err
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn fifo(dir: &Path, name: &str) -> PathBuf {
+    let p = dir.join(name);
+    let ok = Command::new("mkfifo").arg(&p).status().unwrap().success();
+    assert!(ok, "mkfifo {}", p.display());
+    p
+}
+
+#[test]
+fn fifos_and_devices_are_refused_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out.png");
+    // The scene itself.
+    let f = fifo(d.path(), "scene.toml");
+    fails_fast(
+        &["render", s(&f), "-o", s(&out)],
+        10,
+        &["scene.toml", "a FIFO, not a regular file"],
+    );
+    fails_fast(
+        &["render", "/dev/zero", "-o", s(&out)],
+        10,
+        &["a character device"],
+    );
+    // An OBJ.
+    fifo(d.path(), "mesh.obj");
+    let scene = d.path().join("obj.toml");
+    std::fs::write(&scene, format!("{SCENE}[[mesh]]\nobj = \"mesh.obj\"\n")).unwrap();
+    fails_fast(
+        &["render", s(&scene), "-o", s(&out)],
+        10,
+        &["mesh.obj", "a FIFO"],
+    );
+    // Probe points.
+    let scene = d.path().join("tri.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]\n"),
+    )
+    .unwrap();
+    let pts = fifo(d.path(), "points.csv");
+    fails_fast(
+        &["probe", s(&scene), "--points", s(&pts)],
+        10,
+        &["points.csv", "a FIFO"],
+    );
+    // An MTL on /dev/zero is a warning, and the render goes on.
+    std::fs::write(
+        d.path().join("cube.obj"),
+        "mtllib /dev/zero\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let scene = d.path().join("mtl.toml");
+    std::fs::write(&scene, format!("{SCENE}[[mesh]]\nobj = \"cube.obj\"\n")).unwrap();
+    let o = run(
+        &["render", s(&scene), "-q", "-o", s(&out)],
+        Duration::from_secs(20),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("a character device"), "{err}");
+}
+
+#[test]
+fn thread_counts_are_bounded() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("tri.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]\n"),
+    )
+    .unwrap();
+    let out = d.path().join("out.png");
+    for cmd in ["render", "probe"] {
+        let mut args = vec![cmd, s(&scene), "--threads", "100000"];
+        if cmd == "render" {
+            args.extend(["-o", s(&out)]);
+        } else {
+            args.extend(["--points", s(&scene)]);
+        }
+        fails_fast(&args, 10, &["--threads 100000", "from 1 to 1024"]);
+    }
+    let help = run(&["render", "--help"], Duration::from_secs(10));
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("1 to 1024"), "{help}");
+    assert!(help.contains("2^20 pixel samples"), "{help}");
+}
+
+/// The output is checked before the render: a slow render (4096 samples per pixel) with a
+/// bad output path fails in well under its running time.
+#[test]
+fn a_bad_output_path_fails_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("tri.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]\n"),
+    )
+    .unwrap();
+    let slow = ["--spp", "4096", "--width", "640", "--height", "480"];
+    let tiff = d.path().join("out.tiff");
+    let mut a = vec!["render", s(&scene), "-o", s(&tiff)];
+    a.extend(slow);
+    fails_fast(
+        &a,
+        5,
+        &["out.tiff", "expected a path ending in .png or .exr"],
+    );
+    let nodir = d.path().join("no/such/folder/out.png");
+    let mut a = vec!["render", s(&scene), "-o", s(&nodir)];
+    a.extend(slow);
+    fails_fast(&a, 5, &["does not exist"]);
+    assert!(std::fs::read_dir(d.path())
+        .unwrap()
+        .all(|e| { !e.unwrap().file_name().to_string_lossy().ends_with(".tmp") }));
+}
+
+/// A render whose estimate passes the memory limit is refused up front (item 4).
+#[test]
+fn a_render_beyond_the_memory_limit_is_refused_up_front() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("tri.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]\n"),
+    )
+    .unwrap();
+    let out = d.path().join("out.png");
+    fails_fast(
+        &[
+            "render",
+            s(&scene),
+            "-o",
+            s(&out),
+            "--width",
+            "16384",
+            "--height",
+            "16384",
+            "--max-memory",
+            "1",
+        ],
+        5,
+        &["estimated", "frame 6.00 GiB", "1.00 GiB --max-memory"],
+    );
+}
