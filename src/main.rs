@@ -211,7 +211,8 @@ struct RenderArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Exposure in stops: pixel values are multiplied by 2^exposure before encoding.
+    /// Exposure in stops, -64 to 64: pixel values are multiplied by 2^exposure before
+    /// encoding. An image with a non-finite pixel is never written (exit 2).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f64,
     /// Worker threads, 1 to 1024 (default: all cores). The image is identical for any count.
@@ -346,6 +347,9 @@ fn overrides(s: &ShadowArgs) -> Overrides {
     }
 }
 
+/// Largest |--exposure|, in stops: 2^64 keeps any sensible radiance finite in f32.
+const MAX_EXPOSURE: f64 = 64.0;
+
 fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.threads)?;
     // The output's format and folder are checked before any work, not after the render.
@@ -367,8 +371,8 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         );
     }
     anyhow::ensure!(
-        a.exposure.is_finite(),
-        "--exposure {}: expected a finite number",
+        a.exposure.is_finite() && a.exposure.abs() <= MAX_EXPOSURE,
+        "--exposure {}: expected a finite number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}",
         a.exposure
     );
     let opts = AccelOptions {

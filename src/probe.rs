@@ -57,6 +57,9 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<ProbePoint>, ProbeErr
         line,
         message,
     };
+    // A UTF-8 byte-order mark (spreadsheets write one) is not part of the header, as in the
+    // TOML loader.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, h))
@@ -97,6 +100,12 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<ProbePoint>, ProbeErr
         }
         let n = DVec3::new(f[3], f[4], f[5]);
         let len = n.length();
+        if len == f64::INFINITY {
+            return Err(err(
+                i + 1,
+                format!("normal ({}, {}, {}) is too large: its length overflows; expected a unit normal", f[3], f[4], f[5]),
+            ));
+        }
         if !(len > 0.0) || !len.is_finite() {
             return Err(err(i + 1, "normal is zero: expected a unit normal".into()));
         }

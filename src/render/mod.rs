@@ -275,6 +275,9 @@ pub enum RenderError {
     /// A candidate-selection structure's resolution is out of range.
     #[error(transparent)]
     Resolution(#[from] ResolutionError),
+    /// A light's or the ambient's value overflows the image's f32 range.
+    #[error("{0}: expected values whose products stay finite in f32 (at most 3.4e38)")]
+    Overflow(String),
     /// The render would not fit in memory (estimated before allocating).
     #[error(transparent)]
     TooLarge(#[from] tiles::TooLarge),
@@ -313,6 +316,7 @@ pub fn render_within(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
     let spp = spp.max(1);
+    check_range(scene)?;
     tiles::check(scene, spp, limits.memory.clone())?;
     let prepared = prepare(scene)?;
     let (w, h) = (scene.camera.width, scene.camera.height);
@@ -369,6 +373,37 @@ pub fn render_within(
         pixels,
     };
     Ok((frame, report))
+}
+
+/// Refuses, before any work, values whose products overflow the frame's f32: a light whose
+/// intensity x length x colour, or an ambient or background that is not finite in f32
+/// (`ambient = 1e308` is infinite once stored), would write inf or NaN pixels.
+pub fn check_range(scene: &Scene) -> Result<(), RenderError> {
+    let max = f32::MAX as f64;
+    for (i, l) in scene.lights.iter().enumerate() {
+        let c = l.color.iter().cloned().fold(0.0, f64::max);
+        let p = l.intensity * l.length() * c;
+        if !(p.is_finite() && p <= max) {
+            return Err(RenderError::Overflow(format!(
+                "light {}: intensity {} x length {} x colour {} = {p:e}",
+                i + 1,
+                l.intensity,
+                l.length(),
+                c
+            )));
+        }
+    }
+    for (name, v) in [
+        ("ambient", scene.render.ambient),
+        ("background", scene.render.background),
+    ] {
+        if v.iter().any(|c| !c.is_finite()) {
+            return Err(RenderError::Overflow(format!(
+                "[render] {name} = {v:?} (overflows f32)"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Adds one tile's shadow statistics to the render's: times, rays and counters summed; per

@@ -29,6 +29,23 @@ pub enum OutputError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// Some pixels are not finite (NaN or infinite) after the exposure: written, they would
+    /// be inf or NaN in an EXR, or white or black in a PNG, without a word.
+    #[error(
+        "{}: {count} pixels are not finite after the exposure (the first at x = {x}, y = {y}): \
+         expected a finite image (lower --exposure, the lights' intensity or the ambient)",
+        .path.display()
+    )]
+    NonFinite {
+        /// Output path.
+        path: PathBuf,
+        /// Pixels with a non-finite channel.
+        count: usize,
+        /// Column of the first.
+        x: u32,
+        /// Row of the first.
+        y: u32,
+    },
     /// The encoder failed.
     #[error("{}: cannot encode the image: {source}", .path.display())]
     Encode {
@@ -124,6 +141,17 @@ impl Frame {
     pub fn write(&self, path: &Path, exposure: f64) -> Result<(), OutputError> {
         let fmt = format_of(path)?;
         let dir = folder_of(path);
+        let k = 2f64.powf(exposure) as f32;
+        let bad = |p: &[f32; 3]| p.iter().any(|&c| !(c * k).is_finite());
+        if let Some(first) = self.pixels.iter().position(bad) {
+            let w = self.width.max(1) as usize;
+            return Err(OutputError::NonFinite {
+                path: path.to_path_buf(),
+                count: self.pixels.iter().filter(|p| bad(p)).count(),
+                x: (first % w) as u32,
+                y: (first / w) as u32,
+            });
+        }
         let io = |source| OutputError::Io {
             path: path.to_path_buf(),
             source,

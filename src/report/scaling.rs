@@ -212,9 +212,14 @@ pub fn scaling_table(r: &ScalingResult) -> String {
             row.peak_rss as f64 / (1 << 20) as f64
         );
     }
-    s += &format!(
-        "slope of log(build time) against log(triangles): {:.2}\n",
-        r.slope
-    );
+    if r.slope.is_finite() {
+        s += &format!(
+            "slope of log(build time) against log(triangles): {:.2}\n",
+            r.slope
+        );
+    } else {
+        // The counts rounded to one blocks scene (or one size was given): no line to fit.
+        s += "slope of log(build time) against log(triangles): none (needs two distinct scene sizes; counts round to blocks scenes of 12 n^2 triangles)\n";
+    }
     s
 }

@@ -79,7 +79,7 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     })?;
     for (mtl, why) in mtl_failures.into_inner() {
         warnings.push(format!(
-            "OBJ file {}: material library {} could not be loaded ({why}); using the default grey albedo",
+            "OBJ file {}: material library {} could not be loaded ({why}); using the scene's albedo, or the default grey where it sets none",
             path.display(),
             mtl.display()
         ));
