@@ -193,6 +193,14 @@ struct ClipperArgs {
 }
 
 #[derive(Args)]
+#[command(after_help = "\
+Limits: the scene, OBJ, MTL and points files must be regular files (a FIFO or a device is \
+refused), of at most 64 MiB, 4 GiB, 64 MiB and 1 GiB. Images up to 65536 pixels a side and \
+2^28 pixels, spp up to 4096, samples up to 2^20, threads 1 to 1024, exposure -64 to 64 \
+stops. The render runs in tiles of at most 2^20 pixel samples and 1 GiB of per-sample state; \
+one whose estimate (frame 24 bytes a pixel, Embree up to 160 bytes a triangle) passes the \
+memory available or --max-memory exits 2 before any work, as do an unknown image format, a \
+missing output folder and values whose products overflow f32.")]
 struct RenderArgs {
     /// The scene file (TOML).
     scene: PathBuf,

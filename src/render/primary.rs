@@ -244,7 +244,8 @@ pub fn trace_pixels(
         "pixels beyond the image"
     );
     assert!(
-        (first % row_len) % 16 == 0 && (end % row_len == 0 || (end % row_len) % 16 == 0),
+        (first % row_len).is_multiple_of(16)
+            && (end.is_multiple_of(row_len) || (end % row_len).is_multiple_of(16)),
         "a tile must start and end on a packet boundary"
     );
     let mut samples = vec![None; end - first];
