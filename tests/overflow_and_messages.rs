@@ -116,3 +116,26 @@ fn messages_name_the_real_cause() {
         "{out}"
     );
 }
+
+#[test]
+fn obj_index_errors_name_their_line() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n[[mesh]]\nobj = \"m.obj\"\n"),
+    )
+    .unwrap();
+    let out = d.path().join("out.png");
+    let obj = d.path().join("m.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nl 1 9\n").unwrap();
+    fails(
+        &["render", s(&scene), "-o", s(&out)],
+        &["m.obj:5", "vertex 9"],
+    );
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n").unwrap();
+    fails(
+        &["render", s(&scene), "-o", s(&out)],
+        &["m.obj:4", "texture coordinate 1, but the file defines none"],
+    );
+}

@@ -225,6 +225,13 @@ fn validate(text: &str) -> Result<(), ObjError> {
                     check_corner(ln, c, &seen, &totals)?;
                 }
             }
+            // Polylines are skipped, but tobj still resolves their indices: check them here,
+            // where the line number is known.
+            Some("l") => {
+                for c in words {
+                    check_corner(ln, c, &seen, &totals)?;
+                }
+            }
             _ => {}
         }
     }
@@ -298,6 +305,16 @@ fn check_corner(
         } else {
             false
         };
+        if !ok && totals[j] == 0 {
+            return Err(ObjError::at(
+                ln,
+                format!(
+                    "face corner `{corner}` refers to {} {x}, but the file defines none: expected corners without them, or `{}` lines",
+                    WHAT[j],
+                    ["v", "vt", "vn"][j]
+                ),
+            ));
+        }
         if !ok {
             let n = if x < 0 { seen[j] } else { totals[j] };
             return Err(ObjError::at(
