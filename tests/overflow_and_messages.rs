@@ -139,3 +139,29 @@ fn obj_index_errors_name_their_line() {
         &["m.obj:4", "texture coordinate 1, but the file defines none"],
     );
 }
+
+/// Item 10: extra array elements are an error at their line, not silently dropped.
+#[test]
+fn extra_array_elements_are_errors_at_their_line() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out.png");
+    let light = "[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
+    for (text, needles) in [
+        (
+            format!("[camera]\neye = [0, -5, 2, \"x\"]\nlook_at = [0, 0, 0]\nwidth = 16\nheight = 12\n{light}{TRI}"),
+            vec!["scene.toml:2", "eye has 4 elements: expected exactly 3"],
+        ),
+        (
+            format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\ncolor = [1, 1, 1, -5]\n{TRI}"),
+            vec!["scene.toml:9", "color has 4 elements"],
+        ),
+        (
+            format!("{SCENE}{light}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]]\n"),
+            vec!["scene.toml:10", "triangle 1 has 4 elements"],
+        ),
+    ] {
+        let p = d.path().join("scene.toml");
+        std::fs::write(&p, text).unwrap();
+        fails(&["render", s(&p), "-o", s(&out)], &needles);
+    }
+}

@@ -168,6 +168,10 @@ pub fn load_str_with_report(
         return Err(cx.toml_error(&e, true));
     }
     let desc: SceneDesc = toml::from_str(text).map_err(|e| cx.toml_error(&e, false))?;
+    if let Err((span, message)) = super::arity::check(text) {
+        let context = cx.context_at(span.start);
+        return Err(cx.err(Some(span), context, ErrorKind::Invalid(message)));
+    }
     let mut report = LoadReport::default();
 
     let camera = camera(&cx, &desc.camera)?;

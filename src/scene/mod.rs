@@ -4,6 +4,7 @@
 //! `f32`, exactly as Embree holds them: the analytic side converts them to `f64` exactly, so
 //! that both shadow methods see the same occluders.
 
+pub mod arity;
 pub mod desc;
 pub mod generators;
 pub mod load;
