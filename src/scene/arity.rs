@@ -9,6 +9,8 @@ use serde::Deserialize;
 use toml::{Spanned, Value};
 
 type Arr = Option<Spanned<Vec<Value>>>;
+/// A `triangles` entry: three vertices, each an array, with their spans.
+type Triangle = Spanned<Vec<Spanned<Vec<Value>>>>;
 
 #[derive(Deserialize, Default)]
 struct Doc {
@@ -59,7 +61,7 @@ struct Material {
 #[derive(Deserialize, Default)]
 struct Mesh {
     #[serde(default)]
-    triangles: Option<Vec<Spanned<Vec<Spanned<Vec<Value>>>>>>,
+    triangles: Option<Vec<Triangle>>,
     #[serde(default)]
     transform: Option<Transform>,
     #[serde(default)]
