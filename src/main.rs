@@ -63,7 +63,7 @@ struct ScalingArgs {
     /// Buffer bands.
     #[arg(long, default_value_t = 25)]
     bands: u32,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
 }
@@ -103,7 +103,7 @@ struct CompareArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Disable back-face culling of closed meshes in the buffer.
@@ -193,6 +193,14 @@ struct ClipperArgs {
 }
 
 #[derive(Args)]
+#[command(after_help = "\
+Limits: the scene, OBJ, MTL and points files must be regular files (a FIFO or a device is \
+refused), of at most 64 MiB, 4 GiB, 64 MiB and 1 GiB. Images up to 65536 pixels a side and \
+2^28 pixels, spp up to 4096, samples up to 2^20, threads 1 to 1024, exposure -64 to 64 \
+stops. The render runs in tiles of at most 2^20 pixel samples and 1 GiB of per-sample state; \
+one whose estimate (frame 24 bytes a pixel, Embree up to 160 bytes a triangle) passes the \
+memory available or --max-memory exits 2 before any work, as do an unknown image format, a \
+missing output folder and values whose products overflow f32.")]
 struct RenderArgs {
     /// The scene file (TOML).
     scene: PathBuf,
@@ -211,16 +219,24 @@ struct RenderArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Exposure in stops: pixel values are multiplied by 2^exposure before encoding.
+    /// Exposure in stops, -64 to 64: pixel values are multiplied by 2^exposure before
+    /// encoding. An image with a non-finite pixel is never written (exit 2).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f64,
-    /// Worker threads (default: all cores). The image is identical for any count.
+    /// Worker threads, 1 to 1024 (default: all cores). The image is identical for any count.
     #[arg(long)]
     threads: Option<usize>,
     /// Disable back-face culling of closed meshes in the buffer (it is applied only where
     /// valid: closed meshes with the eye and the light outside).
     #[arg(long)]
     no_cull: bool,
+    /// Memory the render may allocate beyond the scene, in GiB (default: the memory
+    /// available). The render runs in tiles of at most 2^20 pixel samples and 1 GiB of
+    /// per-sample state, so spp and the light count do not raise the need; the frame
+    /// (24 bytes a pixel) and the Embree scene (up to 160 bytes a triangle) do, and a render
+    /// whose estimate passes the limit is refused before any work.
+    #[arg(long)]
+    max_memory: Option<f64>,
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
@@ -243,7 +259,7 @@ struct ProbeArgs {
     /// closed mesh, where culling would change the answer).
     #[arg(long)]
     cull: bool,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
 }
@@ -283,7 +299,7 @@ struct StatsArgs {
     /// Image height in pixels (overrides the scene's camera).
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 1024 (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Back-face culling of closed meshes in the buffer only (off by default, so that
@@ -315,7 +331,11 @@ fn parse_sampling(s: &str) -> Result<Sampling, String> {
 
 fn threads(n: Option<usize>) -> anyhow::Result<()> {
     if let Some(n) = n {
-        anyhow::ensure!(n >= 1, "--threads 0: expected at least 1");
+        anyhow::ensure!(
+            (1..=render::MAX_THREADS).contains(&n),
+            "--threads {n}: expected a count from 1 to {}",
+            render::MAX_THREADS
+        );
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
@@ -335,8 +355,13 @@ fn overrides(s: &ShadowArgs) -> Overrides {
     }
 }
 
+/// Largest |--exposure|, in stops: 2^64 keeps any sensible radiance finite in f32.
+const MAX_EXPOSURE: f64 = 64.0;
+
 fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.threads)?;
+    // The output's format and folder are checked before any work, not after the render.
+    render::output::check_path(&a.output)?;
     let t = Instant::now();
     let mut sc = scene::load(&a.scene)?;
     let load_s = t.elapsed().as_secs_f64();
@@ -347,9 +372,15 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         ..overrides(&a.shadow)
     };
     o.apply(&mut sc)?;
+    if let Some(g) = a.max_memory {
+        anyhow::ensure!(
+            g.is_finite() && g > 0.0,
+            "--max-memory {g}: expected a positive number of GiB"
+        );
+    }
     anyhow::ensure!(
-        a.exposure.is_finite(),
-        "--exposure {}: expected a finite number",
+        a.exposure.is_finite() && a.exposure.abs() <= MAX_EXPOSURE,
+        "--exposure {}: expected a finite number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}",
         a.exposure
     );
     let opts = AccelOptions {
@@ -371,10 +402,20 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         indicatif::ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let limits = render::Limits {
+        memory: a
+            .max_memory
+            .map(|g| ((g * (1u64 << 30) as f64) as u64, "--max-memory".to_string())),
+        ..Default::default()
+    };
     // One bar over the whole render: each stage sets its message and length.
     let stage_now = std::sync::Mutex::new(None);
-    let (frame, mut report) =
-        render::render_staged(&sc, &method, sc.render.spp, &|stage, done, total| {
+    let (frame, mut report) = render::render_within(
+        &sc,
+        &method,
+        sc.render.spp,
+        &limits,
+        &|stage, done, total| {
             if let Ok(mut cur) = stage_now.lock() {
                 if *cur != Some(stage) {
                     *cur = Some(stage);
@@ -384,7 +425,8 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
                 }
                 bar.set_position(done.max(bar.position()));
             }
-        })?;
+        },
+    )?;
     bar.finish_and_clear();
     let t = Instant::now();
     frame.write(&a.output, a.exposure)?;
@@ -402,10 +444,12 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
     threads(a.threads)?;
     let mut sc = scene::load(&a.scene)?;
     overrides(&a.shadow).apply(&mut sc)?;
-    let text = std::fs::read_to_string(&a.points).map_err(|source| probe::ProbeError::Io {
-        path: a.points.clone(),
-        source,
-    })?;
+    let text = penumbra::files::read_text(&a.points, penumbra::files::MAX_POINTS_BYTES).map_err(
+        |source| probe::ProbeError::Io {
+            path: a.points.clone(),
+            source,
+        },
+    )?;
     let points = probe::parse_points(&text, &a.points)?;
     if let Some(d) = a.offset {
         anyhow::ensure!(d.is_finite(), "--offset {d}: expected a finite distance");

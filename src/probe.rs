@@ -57,6 +57,9 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<ProbePoint>, ProbeErr
         line,
         message,
     };
+    // A UTF-8 byte-order mark (spreadsheets write one) is not part of the header, as in the
+    // TOML loader.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, h))
@@ -97,6 +100,12 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<ProbePoint>, ProbeErr
         }
         let n = DVec3::new(f[3], f[4], f[5]);
         let len = n.length();
+        if len == f64::INFINITY {
+            return Err(err(
+                i + 1,
+                format!("normal ({}, {}, {}) is too large: its length overflows; expected a unit normal", f[3], f[4], f[5]),
+            ));
+        }
         if !(len > 0.0) || !len.is_finite() {
             return Err(err(i + 1, "normal is zero: expected a unit normal".into()));
         }
@@ -139,20 +148,20 @@ pub fn probe(
     points: &[ProbePoint],
     opts: &ProbeOptions,
 ) -> Result<String, ProbeError> {
-    let base = primary::receiver_offset(scene);
     let receivers: Vec<Receiver> = points
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let d = opts
-                .offset
-                .unwrap_or_else(|| primary::offset_at(base, p.x - scene.origin));
-            Receiver {
-                x: p.x + d * p.n,
-                n: p.n,
-                key: i as u64,
-                gloss: crate::specular::Gloss::NONE,
-            }
+            // The renderer's receiver by default (offset, then rounded to Embree's f32
+            // origin); exactly the distance asked for otherwise.
+            let x = match opts.offset {
+                Some(d) => p.x + d * p.n,
+                None => {
+                    let d = primary::point_offset(scene, p.x, p.n);
+                    scene.origin + primary::snap_f32(p.x - scene.origin + d * p.n)
+                }
+            };
+            Receiver::free(x, p.n, i as u64)
         })
         .collect();
     // Visibility is tested from the moved point; the irradiance kernel is evaluated at the
@@ -160,12 +169,19 @@ pub fn probe(
     let nl = scene.lights.len();
     let mut csv = String::from("point,light,irradiance,visible_fraction,intervals\n");
     if opts.shadows != ShadowMode::Sampled {
-        let occ = if opts.shadows == ShadowMode::None {
-            Occluders::default()
-        } else {
-            Occluders::from_scene(scene)
-        };
-        let lights = analytic::AnalyticLights::build(
+        // Per light, the scene less the surfaces that hold that light (shadows::mounted).
+        let occ: Vec<Occluders> = scene
+            .lights
+            .iter()
+            .map(|l| {
+                if opts.shadows == ShadowMode::None {
+                    Occluders::default()
+                } else {
+                    crate::shadows::mounted::without_holders(Occluders::from_scene(scene), l)
+                }
+            })
+            .collect();
+        let lights = analytic::AnalyticLights::build_each(
             &scene.lights,
             &occ,
             opts.accel,

@@ -5,6 +5,7 @@ mod common;
 
 use penumbra::scene::ShadowMode;
 use penumbra::shadows::analytic::{occluders_for, shade_streamed_within, AnalyticLights};
+use penumbra::shadows::mounted::without_holders;
 use penumbra::shadows::{Accel, AccelOptions, ShadowResult};
 
 fn all_at_once(s: &common::Setup, accel: Accel, opts: &AccelOptions) -> ShadowResult {
@@ -12,7 +13,7 @@ fn all_at_once(s: &common::Setup, accel: Accel, opts: &AccelOptions) -> ShadowRe
         .scene
         .lights
         .iter()
-        .map(|l| occluders_for(&s.scene, l, &s.receivers))
+        .map(|l| without_holders(occluders_for(&s.scene, l, &s.receivers), l))
         .collect();
     AnalyticLights::build_each(&s.scene.lights, &occ, accel, opts, Some(&s.receivers))
         .unwrap()

@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod output;
 pub mod primary;
+pub mod tiles;
 
 use std::time::Instant;
 
@@ -17,6 +18,10 @@ use crate::shadows::{analytic, sampled, Accel, AccelOptions, Method, ShadowResul
 
 pub use output::{Frame, OutputError};
 pub use primary::GBuffer;
+
+/// Most worker threads a command accepts (`--threads`): more than any machine's cores, few
+/// enough that starting the pool takes no noticeable time.
+pub const MAX_THREADS: usize = 1024;
 
 /// A scene handed to Embree.
 pub struct Prepared {
@@ -355,10 +360,27 @@ pub enum RenderError {
     /// A candidate-selection structure's resolution is out of range.
     #[error(transparent)]
     Resolution(#[from] ResolutionError),
+    /// A light's or the ambient's value overflows the image's f32 range.
+    #[error("{0}: expected values whose products stay finite in f32 (at most 3.4e38)")]
+    Overflow(String),
+    /// The render would not fit in memory (estimated before allocating).
+    #[error(transparent)]
+    TooLarge(#[from] tiles::TooLarge),
 }
 
-/// Renders `scene` with `method`, `spp` samples per pixel. `progress` is called with the
-/// number of rows finished by the primary pass (see `render_staged` for the whole render).
+/// How a render bounds its memory.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Limits {
+    /// Pixel samples per tile at most ([`tiles::tile_samples`] by default).
+    pub tile_samples: Option<u64>,
+    /// Bytes the render may allocate beyond the scene, and where that figure comes from;
+    /// None: the memory available ([`tiles::available_memory`]).
+    pub memory: Option<(u64, String)>,
+}
+
+/// Renders `scene` with `method`, `spp` samples per pixel, within the default [`Limits`].
+/// `progress` is called with the number of rows finished by the primary pass (see
+/// `render_staged` for the whole render).
 pub fn render(
     scene: &Scene,
     method: &Method,
@@ -377,47 +399,143 @@ pub fn render(
 }
 
 /// `render`, reporting progress over the whole render: `progress(stage, done, total)` for
-/// the primary rays (rows), the shadow structures' build, the shadow pass (receivers) and
-/// the shading, in that order.
+/// the primary rays (rows), the shadow pass (receivers, or receiver-light pairs for
+/// analytic shadows, whose builds are streamed inside it) and the shading, tile by tile.
 pub fn render_staged(
     scene: &Scene,
     method: &Method,
     spp: u32,
     progress: &(dyn Fn(Stage, u64, u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    render_within(scene, method, spp, &Limits::default(), progress)
+}
+
+/// As [`render_staged`], tile by tile ([`tiles`]): checks the memory estimate against
+/// `limits.memory` before allocating anything, then for each tile traces its primary rays,
+/// runs the shadow pass over its receivers and shades it into the frame. The image is the
+/// same bit for bit whatever the tile size.
+pub fn render_within(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    limits: &Limits,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
+    let spp = spp.max(1);
+    check_range(scene)?;
+    tiles::check(scene, spp, limits.memory.clone())?;
     let prepared = prepare(scene)?;
-    let t = Instant::now();
-    let rows = scene.camera.height as u64;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let max = limits
+        .tile_samples
+        .unwrap_or_else(|| tiles::tile_samples(scene.lights.len()));
+    let mut timings = Timings {
+        embree_s: prepared.build_s,
+        ..Default::default()
+    };
+    let mut pixels = Vec::with_capacity(w as usize * h as usize);
+    let mut stats = crate::shadows::ShadowStats::default();
+    let mut receiver_count = 0;
+    let rows = h as u64;
     let done_rows = std::sync::atomic::AtomicU64::new(0);
     progress(Stage::Primary, 0, rows);
-    let g = primary::trace(scene, &prepared.embree, &prepared.geom_mesh, spp, &|n| {
-        let d = done_rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
-        progress(Stage::Primary, d, rows);
-    });
-    let primary_s = t.elapsed().as_secs_f64();
-    let (receivers, index) = g.receivers();
-    let t = Instant::now();
-    let shadows = shadow_pass_with_progress(scene, &prepared, &receivers, method, progress)?;
-    let shadow_total = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    progress(Stage::Shading, 0, 1);
-    let frame = shade(scene, &g, &index, &shadows);
-    progress(Stage::Shading, 1, 1);
-    let shading_s = t.elapsed().as_secs_f64();
+    for tile in tiles::plan(w, h, spp, max) {
+        let t = Instant::now();
+        let (samples, lamps) = primary::trace_pixels(
+            scene,
+            &prepared.embree,
+            &prepared.geom_mesh,
+            spp,
+            tile,
+            &|n| {
+                let d = done_rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+                progress(Stage::Primary, d, rows);
+            },
+        );
+        let g = GBuffer {
+            width: w,
+            height: h,
+            spp,
+            samples,
+            lamps,
+        };
+        timings.primary_s += t.elapsed().as_secs_f64();
+        let (receivers, index) = g.receivers();
+        let t = Instant::now();
+        let shadows = shadow_pass_with_progress(scene, &prepared, &receivers, method, progress)?;
+        let shadow_total = t.elapsed().as_secs_f64();
+        timings.shadow_build_s += shadows.stats.build_s;
+        timings.shadows_s += (shadow_total - shadows.stats.build_s).max(0.0);
+        let t = Instant::now();
+        progress(Stage::Shading, 0, 1);
+        pixels.extend(shade(scene, &g, &index, &shadows).pixels);
+        progress(Stage::Shading, 1, 1);
+        timings.shading_s += t.elapsed().as_secs_f64();
+        receiver_count += receivers.len();
+        merge_stats(&mut stats, shadows.stats);
+    }
     let report = RenderReport {
-        timings: Timings {
-            embree_s: prepared.build_s,
-            primary_s,
-            shadow_build_s: shadows.stats.build_s,
-            shadows_s: (shadow_total - shadows.stats.build_s).max(0.0),
-            shading_s,
-            ..Default::default()
-        },
-        receivers: receivers.len(),
-        pixels: (g.width * g.height) as usize,
+        timings,
+        receivers: receiver_count,
+        pixels: (w * h) as usize,
         threads: rayon::current_num_threads(),
         method: method.clone(),
-        shadows: shadows.stats,
+        shadows: stats,
+    };
+    let frame = Frame {
+        width: w,
+        height: h,
+        pixels,
     };
     Ok((frame, report))
+}
+
+/// Refuses, before any work, values whose products overflow the frame's f32: a light whose
+/// intensity x length x colour, or an ambient or background that is not finite in f32
+/// (`ambient = 1e308` is infinite once stored), would write inf or NaN pixels.
+pub fn check_range(scene: &Scene) -> Result<(), RenderError> {
+    let max = f32::MAX as f64;
+    for (i, l) in scene.lights.iter().enumerate() {
+        let c = l.color.iter().cloned().fold(0.0, f64::max);
+        let p = l.intensity * l.length() * c;
+        if !(p.is_finite() && p <= max) {
+            return Err(RenderError::Overflow(format!(
+                "light {}: intensity {} x length {} x colour {} = {p:e}",
+                i + 1,
+                l.intensity,
+                l.length(),
+                c
+            )));
+        }
+    }
+    for (name, v) in [
+        ("ambient", scene.render.ambient),
+        ("background", scene.render.background),
+    ] {
+        if v.iter().any(|c| !c.is_finite()) {
+            return Err(RenderError::Overflow(format!(
+                "[render] {name} = {v:?} (overflows f32)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Adds one tile's shadow statistics to the render's: times, rays and counters summed; per
+/// light, the build of the tile whose structure was largest.
+fn merge_stats(total: &mut crate::shadows::ShadowStats, tile: crate::shadows::ShadowStats) {
+    total.build_s += tile.build_s;
+    total.query_s += tile.query_s;
+    total.rays += tile.rays;
+    total.counters += tile.counters;
+    if total.builds.len() < tile.builds.len() {
+        total.builds.resize(tile.builds.len(), None);
+    }
+    for (t, b) in total.builds.iter_mut().zip(tile.builds) {
+        if let Some(b) = b {
+            if t.as_ref().is_none_or(|t| b.bytes > t.bytes) {
+                *t = Some(b);
+            }
+        }
+    }
 }

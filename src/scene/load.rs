@@ -150,7 +150,8 @@ pub fn load_with_report(path: &Path) -> Result<(Scene, LoadReport), SceneError> 
     if path.is_dir() {
         return Err(io_err(ErrorKind::NotAFile));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| io_err(ErrorKind::Io(e)))?;
+    let text = crate::files::read_text(path, crate::files::MAX_SCENE_BYTES)
+        .map_err(|e| io_err(ErrorKind::Io(e)))?;
     let base = path.parent().unwrap_or(Path::new(""));
     load_str_with_report(&text, base, path)
 }
@@ -175,6 +176,10 @@ pub fn load_str_with_report(
         return Err(cx.toml_error(&e, true));
     }
     let desc: SceneDesc = toml::from_str(text).map_err(|e| cx.toml_error(&e, false))?;
+    if let Err((span, message)) = super::arity::check(text) {
+        let context = cx.context_at(span.start);
+        return Err(cx.err(Some(span), context, ErrorKind::Invalid(message)));
+    }
     let mut report = LoadReport::default();
 
     let camera = camera(&cx, &desc.camera)?;

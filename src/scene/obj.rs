@@ -51,10 +51,11 @@ impl ObjError {
 /// Reads, validates and triangulates `path`. Warnings (missing or bad MTL, dropped
 /// normals) are appended to `warnings`.
 pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>, ObjError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ObjError {
-        line: None,
-        message: format!("cannot read: {e}: expected a readable OBJ file"),
-    })?;
+    let text =
+        crate::files::read_text(path, crate::files::MAX_OBJ_BYTES).map_err(|e| ObjError {
+            line: None,
+            message: format!("cannot read: {e}: expected a readable OBJ file"),
+        })?;
     validate(&text)?;
 
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -71,7 +72,16 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     };
     let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |p| {
         let full = dir.join(p);
-        let r = tobj::load_mtl(&full);
+        // Our own read (regular files only, capped), then tobj's parser.
+        let r = match crate::files::read_text(&full, crate::files::MAX_MTL_BYTES) {
+            Ok(text) => tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())),
+            Err(e) => {
+                mtl_failures
+                    .borrow_mut()
+                    .push((full.clone(), e.to_string()));
+                return Err(tobj::LoadError::OpenFileFailed);
+            }
+        };
         match &r {
             Err(e) => mtl_failures.borrow_mut().push((full, e.to_string())),
             Ok((mats, _)) => mtl_dirs.borrow_mut().push((
@@ -87,7 +97,7 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     })?;
     for (mtl, why) in mtl_failures.into_inner() {
         warnings.push(format!(
-            "OBJ file {}: material library {} could not be loaded ({why}); using the default grey albedo",
+            "OBJ file {}: material library {} could not be loaded ({why}); using the scene's albedo, or the default grey where it sets none",
             path.display(),
             mtl.display()
         ));
@@ -333,6 +343,13 @@ fn validate(text: &str) -> Result<(), ObjError> {
                     check_corner(ln, c, &seen, &totals)?;
                 }
             }
+            // Polylines are skipped, but tobj still resolves their indices: check them here,
+            // where the line number is known.
+            Some("l") => {
+                for c in words {
+                    check_corner(ln, c, &seen, &totals)?;
+                }
+            }
             _ => {}
         }
     }
@@ -406,6 +423,16 @@ fn check_corner(
         } else {
             false
         };
+        if !ok && totals[j] == 0 {
+            return Err(ObjError::at(
+                ln,
+                format!(
+                    "face corner `{corner}` refers to {} {x}, but the file defines none: expected corners without them, or `{}` lines",
+                    WHAT[j],
+                    ["v", "vt", "vn"][j]
+                ),
+            ));
+        }
         if !ok {
             let n = if x < 0 { seen[j] } else { totals[j] };
             return Err(ObjError::at(

@@ -3,6 +3,7 @@
 //! integrated in closed form) or by Embree point sampling.
 
 pub mod analytic;
+pub mod mounted;
 pub mod sampled;
 
 use glam::DVec3;
@@ -25,6 +26,26 @@ pub struct Receiver {
     /// The glossy lobe (mirror direction of the view, exponent), `Gloss::NONE` for a
     /// purely diffuse receiver: both methods integrate it over the same visible light.
     pub gloss: Gloss,
+    /// Embree geometry ID of the triangle the receiver lies on, or
+    /// [`crate::embree::NO_EXCLUSION`] for a point on no triangle (probe points): its sampled
+    /// shadow rays never hit that triangle (`prim` of geometry `geom`).
+    pub geom: u32,
+    /// Primitive ID of that triangle within its geometry.
+    pub prim: u32,
+}
+
+impl Receiver {
+    /// A receiver on no particular triangle.
+    pub fn free(x: DVec3, n: DVec3, key: u64) -> Receiver {
+        Receiver {
+            x,
+            n,
+            key,
+            gloss: Gloss::NONE,
+            geom: crate::embree::NO_EXCLUSION,
+            prim: crate::embree::NO_EXCLUSION,
+        }
+    }
 }
 
 /// Which candidate-selection structure the analytic method clips against.

@@ -218,12 +218,7 @@ fn vs_sampled(
     let receivers: Vec<Receiver> = recv
         .iter()
         .enumerate()
-        .map(|(i, &(x, n))| Receiver {
-            x,
-            n,
-            key: i as u64,
-            gloss: crate::specular::Gloss::NONE,
-        })
+        .map(|(i, &(x, n))| Receiver::free(x, n, i as u64))
         .collect();
     let lights = [light.clone()];
     let res = sampled::shade(
