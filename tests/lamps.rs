@@ -44,11 +44,12 @@ fn lamp_is_drawn_with_the_tube_radiance() {
 #[test]
 fn lamp_casts_no_shadow() {
     let receivers: Vec<Receiver> = (0..50)
-        .map(|i| Receiver {
-            x: glam::DVec3::new(-2.0 + 0.08 * i as f64, 0.3, 1e-4),
-            n: glam::DVec3::Z,
-            key: i,
-            gloss: penumbra::specular::Gloss::NONE,
+        .map(|i| {
+            Receiver::free(
+                glam::DVec3::new(-2.0 + 0.08 * i as f64, 0.3, 1e-4),
+                glam::DVec3::Z,
+                i,
+            )
         })
         .collect();
     let method = Method::Sampled {

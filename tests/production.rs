@@ -167,7 +167,7 @@ fn tiles_give_the_same_bytes() {
                     tile_samples: Some(tile),
                     ..Default::default()
                 };
-                let tiled = render::render_within(&s, &m, spp, &limits, &|_| {})
+                let tiled = render::render_within(&s, &m, spp, &limits, &|_, _, _| {})
                     .unwrap()
                     .0;
                 let same = whole
@@ -196,7 +196,7 @@ fn a_render_larger_than_memory_is_refused_up_front() {
         ..Default::default()
     };
     let t = std::time::Instant::now();
-    let e = render::render_within(&s, &Method::None, 1, &limits, &|_| {})
+    let e = render::render_within(&s, &Method::None, 1, &limits, &|_, _, _| {})
         .unwrap_err()
         .to_string();
     assert!(t.elapsed().as_secs() < 2);
