@@ -362,30 +362,8 @@ mod tests {
         assert!(((v - exact) / exact).abs() < 1e-9, "{v} {exact}");
     }
 
-    /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_n).
-    fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-        (0..n)
-            .map(|i| {
-                let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-                let mut dp = 0.0;
-                for _ in 0..100 {
-                    let (mut p0, mut p1) = (1.0, x);
-                    for k in 2..=n {
-                        let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                        p0 = p1;
-                        p1 = p2;
-                    }
-                    dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                    let dx = p1 / dp;
-                    x -= dx;
-                    if dx.abs() < 1e-16 {
-                        break;
-                    }
-                }
-                (x, 2.0 / ((1.0 - x * x) * dp * dp))
-            })
-            .collect()
-    }
+    // The project's one Gauss-Legendre rule (nodes and weights on [-1, 1]).
+    use crate::stability::reference::gauss_legendre;
 
     /// The oracle: 32-point Gauss-Legendre in sigma itself (no change of variable), on
     /// panels graded geometrically toward every point where the integrand has a kink or a

@@ -1,6 +1,6 @@
-//! Progress over the whole render: the primary rays, the shadow build and the shadow pass
-//! (in receivers) and the shading each report, in order, and batching the shadow pass for
-//! its progress changes no result.
+//! Progress over the whole render: the primary rays, the shadow pass (in receivers, or
+//! receiver-light pairs for analytic shadows, builds included) and the shading each report,
+//! in order, and batching the shadow pass for its progress changes no result.
 
 mod common;
 
@@ -41,22 +41,15 @@ fn every_stage_reports_and_batching_changes_nothing() {
         let log = log.into_inner().unwrap();
         let mut order: Vec<Stage> = log.iter().map(|e| e.0).collect();
         order.dedup();
-        let want: Vec<Stage> = if matches!(m, Method::Analytic { .. }) {
-            vec![
-                Stage::Primary,
-                Stage::ShadowBuild,
-                Stage::Shadows,
-                Stage::Shading,
-            ]
-        } else {
-            vec![Stage::Primary, Stage::Shadows, Stage::Shading]
-        };
+        // Analytic lights are streamed (built and queried in turn), so their builds are part
+        // of the shadow stage, which then counts receiver-light pairs.
+        let want = vec![Stage::Primary, Stage::Shadows, Stage::Shading];
         assert_eq!(order, want, "{m:?}");
         let shadows: Vec<_> = log.iter().filter(|e| e.0 == Stage::Shadows).collect();
         // More than one step (the receivers outnumber one batch), ending at the total.
         assert!(shadows.len() > 2, "{shadows:?}");
         let last = shadows.last().unwrap();
         assert_eq!(last.1, last.2);
-        assert_eq!(last.2 as usize, s.receivers.len());
+        assert_eq!(last.2 as usize, s.receivers.len() * s.scene.lights.len());
     }
 }

@@ -264,28 +264,43 @@ pub fn shade_streamed_within(
         // The clipper of this light, or one clipper per sector range with the receivers
         // that read it; None: nothing can shadow any receiver.
         let mut stats: Option<BuildStats> = None;
-        // Queries light li at the receivers `who` (None: all of them) and writes its column.
+        // Queries light li at the receivers `who` (None: all of them) and writes its column,
+        // in batches of whole chunks (the same chunks, so the same results, as one call)
+        // with a progress report after each.
         let mut query =
             |clipper: Option<&dyn VisibleSet>, who: Option<&[u32]>, stats_s: &mut f64| {
                 let t = Instant::now();
-                counters += query_column(
-                    light,
-                    &geom,
-                    clipper,
-                    receivers,
-                    who,
-                    Column {
-                        li,
-                        nl,
-                        irradiance: &mut irradiance,
-                        specular: &mut specular,
-                        fraction: &mut fraction,
-                        intervals: intervals.as_deref_mut(),
-                    },
-                );
+                let n = who.map_or(nr, |w| w.len());
+                for b0 in (0..n).step_by(PROGRESS_BATCH) {
+                    let b1 = (b0 + PROGRESS_BATCH).min(n);
+                    let (rs, who, at) = match who {
+                        None => (&receivers[b0..b1], None, b0 * nl),
+                        Some(w) => (receivers, Some(&w[b0..b1]), 0),
+                    };
+                    let len = if who.is_none() {
+                        (b1 - b0) * nl
+                    } else {
+                        nr * nl
+                    };
+                    counters += query_column(
+                        light,
+                        &geom,
+                        clipper,
+                        rs,
+                        who,
+                        Column {
+                            li,
+                            nl,
+                            irradiance: &mut irradiance[at..at + len],
+                            specular: &mut specular[at..at + len],
+                            fraction: &mut fraction[at..at + len],
+                            intervals: intervals.as_deref_mut().map(|v| &mut v[at..at + len]),
+                        },
+                    );
+                    done += (b1 - b0) as u64;
+                    progress(done, total);
+                }
                 *stats_s += t.elapsed().as_secs_f64();
-                done += who.map_or(nr, |w| w.len()) as u64;
-                progress(done, total);
             };
         if occ.is_empty() {
             build_s += t.elapsed().as_secs_f64();
@@ -372,6 +387,10 @@ pub fn shade_streamed_within(
         },
     })
 }
+
+/// Receivers a light queries between two progress reports: whole chunks (so that batching
+/// changes no chunk, and no result), about 75 reports per light on a 640 x 480 image.
+const PROGRESS_BATCH: usize = 16 * CHUNK;
 
 /// A query's visible intervals and its coherence hint (`VisibleSet::visible_coherent`).
 type Scratch = (Vec<[f64; 2]>, Vec<u32>);
