@@ -214,7 +214,7 @@ pub fn probe(
         let prepared = prepare(scene).map_err(RenderError::from)?;
         let kernel_x: Vec<DVec3> = points.iter().map(|p| p.x).collect();
         let res = sampled::shade_at(
-            &prepared.embree,
+            prepared.shadow_scene(),
             scene.origin,
             &scene.lights,
             &receivers,

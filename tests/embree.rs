@@ -375,6 +375,7 @@ fn scene_keeps_device_alive() {
 fn excluding_stream_skips_only_the_named_triangle() {
     let device = Device::new().unwrap();
     let mut b = device.scene_builder().unwrap();
+    b.set_context_filter(true);
     // Geometry 0: a decoy. Geometry 1: two stacked squares' worth of triangles at z = 1, 2.
     b.add_triangles(
         &[[10.0, 10.0, 0.0], [11.0, 10.0, 0.0], [10.0, 11.0, 0.0]],

@@ -326,6 +326,7 @@ pub struct SceneBuilder {
     quality: BuildQuality,
     robust: bool,
     compact: bool,
+    context_filter: bool,
     geometry_count: u32,
     /// `geom_base[g]`: triangles in the geometries before geometry ID g (see
     /// [`Scene::triangle_key`]).
@@ -377,6 +378,7 @@ impl SceneBuilder {
             quality: BuildQuality::High,
             robust: false,
             compact: false,
+            context_filter: false,
             geometry_count: 0,
             geom_base: Vec::new(),
             triangle_total: 0,
@@ -399,6 +401,14 @@ impl SceneBuilder {
     /// Opts in to `RTC_SCENE_FLAG_COMPACT` (less memory, slower tracing). Off by default.
     pub fn set_compact(&mut self, compact: bool) -> &mut Self {
         self.compact = compact;
+        self
+    }
+
+    /// Opts in to `RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION`, which
+    /// [`Scene::occluded_stream_excluding`] needs (without it Embree never calls the filter,
+    /// and that call excludes nothing). Off by default.
+    pub fn set_context_filter(&mut self, on: bool) -> &mut Self {
+        self.context_filter = on;
         self
     }
 
@@ -619,10 +629,11 @@ impl SceneBuilder {
 
     /// Builds the BVH and returns the queryable scene.
     pub fn commit(self) -> Result<Scene, EmbreeError> {
-        // The context filter runs only for calls whose context names one
-        // (occluded_stream_excluding); the flag alone costs nothing measurable (README,
-        // Performance).
-        let mut flags = sys::RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION;
+        let mut flags = if self.context_filter {
+            sys::RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION
+        } else {
+            sys::RTC_SCENE_FLAG_NONE
+        };
         if self.robust {
             flags |= sys::RTC_SCENE_FLAG_ROBUST;
         }
@@ -1104,7 +1115,8 @@ impl Scene {
     /// hits the triangle it names (an Embree context filter in the C shim): a shadow ray
     /// leaving a receiver must not be stopped by the receiver's own triangle, which Embree's
     /// f32 intersection reports near the ray's start when the triangle is large against f32
-    /// precision. Other hits count as in `occluded_stream`.
+    /// precision. Other hits count as in `occluded_stream`. The scene must have been built
+    /// with [`SceneBuilder::set_context_filter`], or nothing is excluded.
     pub fn occluded_stream_excluding(&self, rays: &mut [ShadowRay], coherent: bool) {
         let flags = if coherent {
             sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT
@@ -1121,8 +1133,8 @@ impl Scene {
             // SAFETY: as in `occluded_stream`. The context is the first field of the
             // repr(C) extension that the filter (plain C, never unwinds) casts it back to;
             // `geom_base` points at `geom_count` u32s owned by `self`, alive and unchanged
-            // across the call; the scene was committed with
-            // RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION, so Embree calls the filter.
+            // across the call. Embree calls the filter only where the scene was committed
+            // with RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION (`set_context_filter`).
             unsafe {
                 sys::rtcOccluded1M(
                     self.scene.raw,

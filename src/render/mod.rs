@@ -25,12 +25,25 @@ pub const MAX_THREADS: usize = 1024;
 
 /// A scene handed to Embree.
 pub struct Prepared {
-    /// The committed Embree scene.
+    /// The committed Embree scene of primary visibility: the meshes and the lamps.
     pub embree: embree::Scene,
+    /// The meshes alone, for shadow rays, where the scene has lamps (None: `embree` holds
+    /// the meshes alone). Lamps are masked out of shadow rays, but curve geometry in a scene
+    /// takes Embree's coherent shadow streams from ~13 M to ~5 M rays/s (Sponza, N = 16, 2
+    /// threads), so the sampled baseline traces a scene without them.
+    pub shadow: Option<embree::Scene>,
     /// Scene mesh of each Embree geometry ID; `meshes.len() + l` for the lamp of light l.
     pub geom_mesh: Vec<usize>,
     /// Seconds to build it.
     pub build_s: f64,
+}
+
+impl Prepared {
+    /// The scene shadow rays trace: the meshes alone, with the same geometry IDs (and so
+    /// the same triangle keys) as in `embree`, since the meshes are added first there.
+    pub fn shadow_scene(&self) -> &embree::Scene {
+        self.shadow.as_ref().unwrap_or(&self.embree)
+    }
 }
 
 /// Builds the Embree scene of all meshes.
@@ -65,9 +78,26 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
         }
         geom_mesh[g] = scene.meshes.len() + li;
     }
+    let has_lamps = geom_mesh
+        .iter()
+        .any(|&m| m >= scene.meshes.len() && m != usize::MAX);
+    b.set_context_filter(!has_lamps);
     let embree = b.commit()?;
+    let shadow = if has_lamps {
+        let mut b = device.scene_builder()?;
+        b.set_build_quality(embree::BuildQuality::Medium);
+        // The receiver-exclusion filter of the sampled side.
+        b.set_context_filter(true);
+        for m in scene.meshes.iter().filter(|m| !m.indices.is_empty()) {
+            b.add_triangles(&m.positions, &m.indices)?;
+        }
+        Some(b.commit()?)
+    } else {
+        None
+    };
     Ok(Prepared {
         embree,
+        shadow,
         geom_mesh,
         build_s: t.elapsed().as_secs_f64(),
     })
@@ -168,7 +198,7 @@ pub fn shadow_pass(
     Ok(match method {
         Method::None => analytic::unoccluded(&scene.lights, receivers),
         Method::Sampled { samples, sampling } => sampled::shade(
-            &prepared.embree,
+            prepared.shadow_scene(),
             scene.origin,
             &scene.lights,
             receivers,
