@@ -655,6 +655,7 @@ impl SceneBuilder {
             scene: self.scene,
             geom_base: self.geom_base,
             triangle_total: self.triangle_total as u32,
+            context_filter: self.context_filter,
         })
     }
 }
@@ -832,6 +833,9 @@ pub struct Scene {
     geom_base: Vec<u32>,
     /// Triangles in all (below [`NO_EXCLUSION`], checked as they are added).
     triangle_total: u32,
+    /// Committed with `RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION`: Embree asserts (aborts)
+    /// when a context filter meets a scene without it, so the filter is passed only then.
+    context_filter: bool,
 }
 
 impl fmt::Debug for Scene {
@@ -1128,6 +1132,10 @@ impl Scene {
             geom_base: self.geom_base.as_ptr(),
             geom_count: self.geom_base.len() as u32,
         };
+        if !self.context_filter {
+            // No filter support in this scene: nothing can be excluded (see the doc).
+            return self.occluded_stream(rays, coherent);
+        }
         ext.context.filter = Some(sys::penumbra_exclude_filter);
         for chunk in rays.chunks_mut(u32::MAX as usize) {
             // SAFETY: as in `occluded_stream`. The context is the first field of the
