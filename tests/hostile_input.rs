@@ -193,3 +193,124 @@ fn a_render_beyond_the_memory_limit_is_refused_up_front() {
         &["estimated", "frame 6.00 GiB", "1.00 GiB --max-memory"],
     );
 }
+
+/// The names of the temporary files penumbra left in `dir`.
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".penumbra-"))
+        .collect()
+}
+
+/// A scene with a triangle under the light, and an old image at `old` rendered from it.
+fn scene_and_old_image(dir: &Path, old: &Path) -> (PathBuf, Vec<u8>) {
+    let scene = dir.join("tri.toml");
+    std::fs::write(
+        &scene,
+        format!("{SCENE}[[mesh]]\ntriangles = [[[-3, -3, 0], [3, -3, 0], [0, 3, 0]]]\n"),
+    )
+    .unwrap();
+    let out = run(
+        &["render", s(&scene), "-o", s(old), "-q"],
+        Duration::from_secs(20),
+    );
+    assert!(out.status.success(), "{out:?}");
+    (scene, std::fs::read(old).unwrap())
+}
+
+/// A write past the file-size limit (SIGXFSZ, then EFBIG) fails with exit 2 naming the
+/// file and the cause, removes its temporary file and leaves the old image as it was (item 8).
+#[test]
+fn a_write_past_the_file_size_limit_leaves_no_temporary_file() {
+    let d = tempfile::tempdir().unwrap();
+    for name in ["out.exr", "out.png"] {
+        let old = d.path().join(name);
+        let (scene, before) = scene_and_old_image(d.path(), &old);
+        // 1 block of 512 or 1024 bytes: a 256 x 256 image does not fit in either format.
+        let cmd = format!(
+            "ulimit -f 1; exec '{}' render '{}' -o '{}' -q --width 256 --height 256",
+            env!("CARGO_BIN_EXE_penumbra"),
+            s(&scene),
+            s(&old)
+        );
+        let out = Command::new("bash")
+            .args(["-c", &cmd])
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {out:?}");
+        for needle in [name, "cannot write the image", "File too large"] {
+            assert!(
+                err.contains(needle),
+                "{name}: stderr lacks `{needle}`:\n{err}"
+            );
+        }
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(leftovers(d.path()), Vec::<String>::new());
+        assert!(std::fs::read(&old).unwrap() == before, "{name} was changed");
+    }
+}
+
+/// SIGTERM while the image is being written removes the temporary file; the process dies of
+/// the signal (the shell's 143) and the old image is as it was (item 8).
+#[test]
+fn sigterm_during_the_write_leaves_no_temporary_file() {
+    use std::os::unix::process::ExitStatusExt;
+    let d = tempfile::tempdir().unwrap();
+    let old = d.path().join("big.exr");
+    let (scene, before) = scene_and_old_image(d.path(), &old);
+    // The write of a 2048 x 1024 EXR takes about 0.1 s: the poll below, every millisecond,
+    // sees its temporary file with data in it. A machine so fast that it does not gets
+    // three tries before the test fails.
+    for _ in 0..3 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_penumbra"))
+            .args(["render", s(&scene), "-o", s(&old), "-q"])
+            .args(["--width", "2048", "--height", "1024"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let tmp = d
+            .path()
+            .join(format!(".big.exr.penumbra-{}.tmp", child.id()));
+        let t = Instant::now();
+        let mut sent = false;
+        while child.try_wait().unwrap().is_none() {
+            assert!(t.elapsed() < Duration::from_secs(60), "render hangs");
+            if std::fs::metadata(&tmp).is_ok_and(|m| m.len() > 0) {
+                let ok = Command::new("kill")
+                    .args(["-TERM", &child.id().to_string()])
+                    .status()
+                    .unwrap()
+                    .success();
+                assert!(ok, "kill -TERM");
+                sent = true;
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let out = child.wait_with_output().unwrap();
+        if !sent {
+            // Finished before the poll saw the write: put the old image back and try again.
+            assert!(out.status.success(), "{out:?}");
+            std::fs::write(&old, &before).unwrap();
+            continue;
+        }
+        let status = out.status;
+        assert!(
+            status.signal() == Some(15) || status.code() == Some(143),
+            "expected death by SIGTERM: {status:?} {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(leftovers(d.path()), Vec::<String>::new());
+        assert!(
+            std::fs::read(&old).unwrap() == before,
+            "big.exr was changed"
+        );
+        return;
+    }
+    panic!("three renders finished before their write was seen");
+}

@@ -3,6 +3,70 @@
 //! never leaves a broken image where the user asked for one.
 
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The temporary file being written, if any. It is set while its lock is held and the file is
+/// created under that same lock, and cleared under the lock once the file is renamed or
+/// removed; so a signal handler that takes the lock sees either no file or a file that exists
+/// and is ours to remove, never one about to be created.
+static WRITING: Mutex<Option<PathBuf>> = Mutex::new(None);
+
+/// The registry of the temporary file, whatever a panicking holder left in it.
+fn writing() -> MutexGuard<'static, Option<PathBuf>> {
+    WRITING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Creates the temporary file `tmp` and records it as the one being written.
+fn create_temporary(tmp: &Path) -> std::io::Result<std::fs::File> {
+    let mut cur = writing();
+    let f = std::fs::File::create(tmp)?;
+    *cur = Some(tmp.to_path_buf());
+    Ok(f)
+}
+
+/// Ends the write of `tmp`: renames it to `path` when one is given (returning the rename's
+/// error), removes it otherwise or when the rename fails, and clears the registry.
+fn finish_temporary(tmp: &Path, path: Option<&Path>) -> std::io::Result<()> {
+    let mut cur = writing();
+    let r = match path {
+        Some(path) => std::fs::rename(tmp, path),
+        None => Ok(()),
+    };
+    if path.is_none() || r.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    *cur = None;
+    r
+}
+
+/// Makes SIGINT and SIGTERM remove the temporary file of an image being written before the
+/// process dies of the signal (so the shell sees 130 or 143 as usual), and SIGXFSZ (a write
+/// past the file-size limit, `ulimit -f`) fail the write with EFBIG instead of killing the
+/// process, so that the write's error path removes the file and reports it (exit 2).
+/// Called once by the CLI before any work; the signals are watched by a thread of their own.
+pub fn remove_temporary_on_signals() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGXFSZ};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGXFSZ])?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            for sig in signals.forever() {
+                if sig == SIGXFSZ {
+                    // The write that exceeded the limit returns EFBIG and cleans up itself.
+                    continue;
+                }
+                // The lock is held until the process is gone: no new temporary file appears.
+                let cur = writing();
+                if let Some(tmp) = cur.as_ref() {
+                    let _ = std::fs::remove_file(tmp);
+                }
+                if signal_hook::low_level::emulate_default_handler(sig).is_err() {
+                    std::process::exit(128 + sig);
+                }
+            }
+        })?;
+    Ok(())
+}
 
 /// A linear-RGB image.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,12 +86,12 @@ pub enum OutputError {
     #[error("{}: unknown image format: expected a path ending in .png or .exr", .0.display())]
     Format(PathBuf),
     /// The folder does not exist or is not writable.
-    #[error("{}: cannot write the image ({source}): expected an existing, writable folder", .path.display())]
+    #[error("{}: cannot write the image ({error}): expected an existing, writable folder", .path.display())]
     Io {
         /// Output path.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also a `source` that would print it twice).
+        error: std::io::Error,
     },
     /// Some pixels are not finite (NaN or infinite) after the exposure: written, they would
     /// be inf or NaN in an EXR, or white or black in a PNG, without a word.
@@ -46,13 +110,26 @@ pub enum OutputError {
         /// Row of the first.
         y: u32,
     },
+    /// Writing the file failed part way (no room on the disk, past the file-size limit);
+    /// the partial temporary file is removed and any old image at the path is untouched.
+    #[error(
+        "{}: cannot write the image ({error}): expected room for it (free disk space, \
+         a file-size limit such as `ulimit -f` above its size); the old file, if any, is untouched",
+        .path.display()
+    )]
+    Write {
+        /// Output path.
+        path: PathBuf,
+        /// The I/O error (in the message, so not also a `source`).
+        error: std::io::Error,
+    },
     /// The encoder failed.
-    #[error("{}: cannot encode the image: {source}", .path.display())]
+    #[error("{}: cannot encode the image: {error}", .path.display())]
     Encode {
         /// Output path.
         path: PathBuf,
         /// The encoder's error.
-        source: image::ImageError,
+        error: image::ImageError,
     },
 }
 
@@ -103,9 +180,9 @@ pub fn temporary_path(path: &Path) -> PathBuf {
 /// removed again).
 pub fn check_path(path: &Path) -> Result<(), OutputError> {
     format_of(path)?;
-    let io = |source| OutputError::Io {
+    let io = |error| OutputError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = folder_of(path);
     if !dir.is_dir() {
@@ -121,9 +198,48 @@ pub fn check_path(path: &Path) -> Result<(), OutputError> {
         )));
     }
     let tmp = temporary_path(path);
-    std::fs::File::create(&tmp).map_err(io)?;
-    let _ = std::fs::remove_file(&tmp);
-    Ok(())
+    create_temporary(&tmp).map_err(io)?;
+    finish_temporary(&tmp, None).map_err(io)
+}
+
+/// A writer that keeps a copy of its first I/O error: the EXR encoder reports a failed write
+/// as an encoding error whose message is all that is left of the cause, and the user needs
+/// the cause (EFBIG, ENOSPC) itself.
+struct Recording<W> {
+    inner: W,
+    failed: Option<std::io::Error>,
+}
+
+impl<W> Recording<W> {
+    fn note<T>(&mut self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            if self.failed.is_none() {
+                self.failed = Some(match e.raw_os_error() {
+                    Some(code) => std::io::Error::from_raw_os_error(code),
+                    None => std::io::Error::new(e.kind(), e.to_string()),
+                });
+            }
+        }
+        r
+    }
+}
+
+impl<W: std::io::Write> std::io::Write for Recording<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.inner.write(buf);
+        self.note(r)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.inner.flush();
+        self.note(r)
+    }
+}
+
+impl<W: std::io::Seek> std::io::Seek for Recording<W> {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        let r = self.inner.seek(pos);
+        self.note(r)
+    }
 }
 
 impl Frame {
@@ -152,9 +268,9 @@ impl Frame {
                 y: (first / w) as u32,
             });
         }
-        let io = |source| OutputError::Io {
+        let io = |error| OutputError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         };
         if !dir.is_dir() {
             return Err(io(std::io::Error::new(
@@ -163,20 +279,24 @@ impl Frame {
             )));
         }
         let tmp = temporary_path(path);
+        let file = create_temporary(&tmp).map_err(io)?;
+        let mut out = Recording {
+            inner: std::io::BufWriter::new(file),
+            failed: None,
+        };
         let encoded = match fmt {
             image::ImageFormat::Png => {
                 let buf =
                     image::RgbImage::from_raw(self.width, self.height, self.to_srgb8(exposure));
-                buf.map(|b| b.save_with_format(&tmp, fmt))
+                buf.map(|b| b.write_to(&mut out, fmt))
             }
             _ => {
-                let k = 2f64.powf(exposure) as f32;
                 let data: Vec<f32> = self.pixels.iter().flat_map(|p| p.map(|c| c * k)).collect();
                 let buf = image::Rgb32FImage::from_raw(self.width, self.height, data);
-                buf.map(|b| b.save_with_format(&tmp, fmt))
+                buf.map(|b| b.write_to(&mut out, fmt))
             }
         };
-        let result = match encoded {
+        let encoded = match encoded {
             Some(r) => r,
             None => Err(image::ImageError::Parameter(
                 image::error::ParameterError::from_kind(
@@ -184,19 +304,32 @@ impl Frame {
                 ),
             )),
         };
+        let Recording { inner, failed } = out;
+        let result = match (encoded, failed) {
+            // A failed write is reported as itself, whatever the encoder made of it.
+            (_, Some(e)) => Err(image::ImageError::IoError(e)),
+            (Err(e), None) => Err(e),
+            // The buffer's tail is written here, where its error (EFBIG, ENOSPC) is seen; a
+            // BufWriter dropped unflushed would lose it.
+            (Ok(()), None) => inner
+                .into_inner()
+                .map(drop)
+                .map_err(|e| image::ImageError::IoError(e.into_error())),
+        };
         if let Err(e) = result {
-            let _ = std::fs::remove_file(&tmp);
+            let _ = finish_temporary(&tmp, None);
+            let write = |error| OutputError::Write {
+                path: path.to_path_buf(),
+                error,
+            };
             return Err(match e {
-                image::ImageError::IoError(source) => io(source),
-                source => OutputError::Encode {
+                image::ImageError::IoError(error) => write(error),
+                error => OutputError::Encode {
                     path: path.to_path_buf(),
-                    source,
+                    error,
                 },
             });
         }
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        finish_temporary(&tmp, Some(path)).map_err(io)
     }
 }
