@@ -26,11 +26,46 @@ pub enum LightError {
         /// Which field.
         what: &'static str,
     },
-    /// `a == b`, or the segment is too short to define an axis.
+    /// `a == b` (or a length that underflows to zero).
     #[error("light has zero length (a = b = {a:?}): expected two distinct endpoints")]
     ZeroLength {
         /// The endpoint.
         a: [f64; 3],
+    },
+    /// `a != b`, but the segment is too short against its distance from the origin for its
+    /// direction to be represented: below 1e3 ulps of the larger coordinate, the axis is
+    /// mostly rounding error.
+    #[error(
+        "light is too short to be represented at its distance from the origin (a = {a:?}, \
+         b = {b:?}: length {length:e} at distance {distance:e}): expected a length above \
+         {min:e} there (1e3 ulps of the coordinates), or the light nearer the origin"
+    )]
+    TooShort {
+        /// First endpoint.
+        a: [f64; 3],
+        /// Second endpoint.
+        b: [f64; 3],
+        /// |b - a|.
+        length: f64,
+        /// The larger coordinate magnitude of the endpoints.
+        distance: f64,
+        /// The shortest length accepted at that distance.
+        min: f64,
+    },
+    /// `b - a` overflows, or is so long that its square does.
+    #[error(
+        "light is too long to be represented (a = {a:?}, b = {b:?}: length {length:e}): \
+         expected a length of at most {max:e} (its square must stay finite)"
+    )]
+    TooLong {
+        /// First endpoint.
+        a: [f64; 3],
+        /// Second endpoint.
+        b: [f64; 3],
+        /// |b - a| (infinite where the difference overflows).
+        length: f64,
+        /// The largest length accepted.
+        max: f64,
     },
     /// Negative intensity or colour.
     #[error("light has a negative {what}: expected a value >= 0")]
@@ -58,6 +93,10 @@ pub struct LinearLight {
     /// nothing. Default `DEFAULT_LAMP_RADIUS` times the length.
     pub radius: f64,
 }
+
+/// The longest light accepted: its squared length, and the squared distances of points
+/// about as far, stay finite in f64 (1e150 squared is 1e300).
+pub const MAX_LIGHT_LENGTH: f64 = 1e150;
 
 /// Default display radius of a lamp, as a fraction of its length.
 pub const DEFAULT_LAMP_RADIUS: f64 = 0.01;
@@ -103,12 +142,27 @@ impl LinearLight {
         // endpoints' magnitude (below ~1e3 ulps of the coordinates) gives no direction.
         let len = (b - a).length();
         let scale = a.abs().max_element().max(b.abs().max_element());
-        if len.is_nan()
-            || len <= 0.0
-            || len <= scale * 1e3 * f64::EPSILON
-            || !(1.0 / len).is_finite()
-        {
+        let min = scale * 1e3 * f64::EPSILON;
+        if a == b || len <= 0.0 || !(1.0 / len).is_finite() {
             return Err(LightError::ZeroLength { a: a.to_array() });
+        }
+        // Squares of the frame's coordinates must stay finite too (distances, |w|^2).
+        if !len.is_finite() || len > MAX_LIGHT_LENGTH {
+            return Err(LightError::TooLong {
+                a: a.to_array(),
+                b: b.to_array(),
+                length: len,
+                max: MAX_LIGHT_LENGTH,
+            });
+        }
+        if len <= min {
+            return Err(LightError::TooShort {
+                a: a.to_array(),
+                b: b.to_array(),
+                length: len,
+                distance: scale,
+                min,
+            });
         }
         Ok(LinearLight {
             a,
@@ -560,6 +614,16 @@ mod tests {
         assert!(matches!(
             LinearLight::new(p, p, [1.0; 3], 1.0, e),
             Err(LightError::ZeroLength { .. })
+        ));
+        // Distinct endpoints too close for their distance from the origin: not "zero length".
+        let far = DVec3::new(1e10, 0.0, 0.0);
+        assert!(matches!(
+            LinearLight::new(far, far + DVec3::new(1e-4, 0.0, 0.0), [1.0; 3], 1.0, e),
+            Err(LightError::TooShort { .. })
+        ));
+        assert!(matches!(
+            LinearLight::new(-far * 1e298, far * 1e298, [1.0; 3], 1.0, e),
+            Err(LightError::TooLong { .. })
         ));
         assert!(LinearLight::new(p, DVec3::new(f64::NAN, 0.0, 0.0), [1.0; 3], 1.0, e).is_err());
         assert!(LinearLight::new(p, DVec3::ZERO, [1.0; 3], f64::INFINITY, e).is_err());

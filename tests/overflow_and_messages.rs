@@ -165,3 +165,126 @@ fn extra_array_elements_are_errors_at_their_line() {
         fails(&["render", s(&p), "-o", s(&out)], &needles);
     }
 }
+
+/// Writes `text` to `name` in `d` and expects exit 2 with every needle, and none of `not`.
+fn scene_fails(d: &Path, name: &str, text: &str, needles: &[&str], not: &[&str]) {
+    let scene = d.join(name);
+    std::fs::write(&scene, text).unwrap();
+    let out = d.join("out.png");
+    let (code, _, err) = penumbra(&["render", s(&scene), "-o", s(&out), "-q"]);
+    assert_eq!(code, Some(2), "{name}:\n{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "{name}: stderr lacks `{n}`:\n{err}");
+    }
+    for n in not {
+        assert!(
+            !err.contains(n),
+            "{name}: stderr has the misleading `{n}`:\n{err}"
+        );
+    }
+    assert!(!out.exists());
+}
+
+/// A light too short for its distance from the origin is not "zero length", and one whose
+/// length overflows says so; both at the light's line.
+#[test]
+fn lights_too_short_or_too_long_say_so() {
+    let d = tempfile::tempdir().unwrap();
+    let light = |a: &str, b: &str| format!("{SCENE}[[light]]\na = {a}\nb = {b}\n{TRI}");
+    scene_fails(
+        d.path(),
+        "short.toml",
+        &light("[1e10, 0, 3]", "[1.00000000000001e10, 0, 3]"),
+        &[
+            "short.toml:8",
+            "too short to be represented at its distance from the origin",
+            "a = [10000000000.0, 0.0, 3.0]",
+            "length 9.9",
+            "distance 1.00000000000001e10",
+        ],
+        &["zero length"],
+    );
+    // a == b is still "zero length".
+    scene_fails(
+        d.path(),
+        "zero.toml",
+        &light("[1e10, 0, 3]", "[1e10, 0, 3]"),
+        &["zero.toml:8", "zero length (a = b"],
+        &["too short"],
+    );
+    // The difference of two finite endpoints overflows.
+    scene_fails(
+        d.path(),
+        "long.toml",
+        &light("[-1e308, 0, 3]", "[1e308, 0, 3]"),
+        &["long.toml:8", "too long to be represented", "length inf"],
+        &["zero length"],
+    );
+}
+
+/// An eye or look_at beyond what f32 Embree can trace is reported as such at its key, not
+/// as a default `up` parallel to the view.
+#[test]
+fn a_camera_too_far_away_says_so() {
+    let d = tempfile::tempdir().unwrap();
+    let cam = |eye: &str, look: &str| {
+        format!(
+            "[camera]\nwidth = 16\nheight = 12\neye = {eye}\nlook_at = {look}\n\
+             [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n{TRI}"
+        )
+    };
+    scene_fails(
+        d.path(),
+        "eye.toml",
+        &cam("[0, -5, 1e308]", "[0, 0, 0]"),
+        &["eye.toml:4", "eye = [0.0, -5.0, 1e308] is too far", "1e18"],
+        &["parallel"],
+    );
+    // eye - look_at would overflow: the key that is too far is named.
+    scene_fails(
+        d.path(),
+        "look.toml",
+        &cam("[0, -5, 2]", "[-1e308, 0, 1e308]"),
+        &["look.toml:5", "look_at = ", "too far"],
+        &["parallel", "equals eye"],
+    );
+}
+
+/// A mesh moved beyond f32's range is named itself (not the mesh its far-away vertices
+/// collapse), and a mesh collapsed by another far one is told why.
+#[test]
+fn far_meshes_name_the_real_cause() {
+    let d = tempfile::tempdir().unwrap();
+    let two = |translate: &str| {
+        format!(
+            "{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n{TRI}[[mesh]]\n\
+             triangles = [[[-2, -2, 0], [2, -2, 0], [0, 2, 0]], [[-2, -2, 1], [2, -2, 1], [0, 2, 1]]]\n\
+             transform = {{ translate = {translate} }}\n"
+        )
+    };
+    scene_fails(
+        d.path(),
+        "far.toml",
+        &two("[1e30, 0, 0]"),
+        &[
+            "far.toml:12",
+            "mesh 2",
+            "vertices reach 1e30 after the transform",
+        ],
+        &["mesh 1", "degenerate"],
+    );
+    // Within range, but so far that mesh 1 collapses in f32 around the scene's centre.
+    scene_fails(
+        d.path(),
+        "apart.toml",
+        &two("[1e17, 0, 0]"),
+        &[
+            "apart.toml:10",
+            "mesh 1",
+            "collapse when stored in f32",
+            "4e0 across at 5e16",
+        ],
+        &["degenerate"],
+    );
+}

@@ -37,6 +37,10 @@ pub const MAX_SECTORS_OR_BANDS: u32 = 65536;
 pub const MAX_BUFFER_CELLS: u64 = 1 << 26;
 /// Largest accepted number of triangles in a scene, over all meshes.
 pub const MAX_SCENE_TRIANGLES: u64 = generators::MAX_TRIANGLES;
+/// Largest coordinate magnitude of the eye, look_at and every placed vertex: Embree traces
+/// in f32 and multiplies coordinates (edge cross products, dot products with the ray), so
+/// their squares, summed, must stay below f32's 3.4e38; 1e18 squared is 1e36.
+pub const MAX_COORDINATE: f64 = 1e18;
 /// Albedo of meshes that have neither a scene material nor an MTL Kd.
 pub const DEFAULT_ALBEDO: [f32; 3] = [0.8, 0.8, 0.8];
 /// Default crease angle for generated normals: faces meeting at more than this stay a hard
@@ -223,6 +227,25 @@ pub fn load_str_with_report(
             ));
         }
         pending.push(p);
+    }
+    // Every mesh is checked before any is placed: the scene's centre depends on all of them,
+    // and one far away would otherwise be blamed on another whose vertices it collapses.
+    for p in &pending {
+        let (reach, overflow) = p.reach();
+        if overflow || reach > MAX_COORDINATE {
+            let why = if overflow {
+                "some vertices overflow to infinity after the transform".to_string()
+            } else {
+                format!("its vertices reach {reach:e} after the transform")
+            };
+            return Err(cx.invalid(
+                p.span.clone(),
+                &p.ctx,
+                format!(
+                    "{why}: expected coordinates within +-{MAX_COORDINATE:e} (Embree traces in f32)"
+                ),
+            ));
+        }
     }
     // Vertices are stored in f32 relative to the centre of the placed geometry, so that a
     // scene far from the world origin keeps the precision of one near it.
@@ -421,6 +444,21 @@ fn camera(cx: &Cx, desc: &Spanned<CameraDesc>) -> Result<Camera, SceneError> {
     let ctx = "camera";
     let eye = finite3(cx, &c.eye, ctx, "eye")?;
     let look_at = finite3(cx, &c.look_at, ctx, "look_at")?;
+    for (key, v, span) in [
+        ("eye", eye, c.eye.span()),
+        ("look_at", look_at, c.look_at.span()),
+    ] {
+        if v.abs().max_element() > MAX_COORDINATE {
+            return Err(cx.invalid(
+                span,
+                ctx,
+                format!(
+                    "{key} = {:?} is too far from the origin to be traced: expected coordinates within +-{MAX_COORDINATE:e} (Embree traces in f32)",
+                    v.to_array()
+                ),
+            ));
+        }
+    }
     let dir = look_at - eye;
     if !above(dir.length(), 0.0) {
         return Err(cx.invalid(
@@ -527,7 +565,9 @@ fn light(cx: &Cx, i: usize, desc: &Spanned<LightDesc>) -> Result<LinearLight, Sc
             LightError::NonFinite { .. } | LightError::Negative { .. } => {
                 l.intensity.as_ref().map_or(desc.span(), Spanned::span)
             }
-            LightError::ZeroLength { .. } => l.b.span(),
+            LightError::ZeroLength { .. }
+            | LightError::TooShort { .. }
+            | LightError::TooLong { .. } => l.b.span(),
         };
         cx.err(Some(span), Some(ctx.clone()), ErrorKind::Light(e))
     })?;
@@ -595,6 +635,25 @@ impl PendingMesh {
             }
         }
         (lo, hi)
+    }
+
+    /// The largest coordinate magnitude of the placed finite vertices, and whether a finite
+    /// vertex became infinite or NaN under the transform.
+    fn reach(&self) -> (f64, bool) {
+        let mut reach = 0f64;
+        let mut overflow = false;
+        for r in &self.raws {
+            for p in &r.positions {
+                let v = vec3(*p);
+                let q = self.linear * v + self.translate;
+                if q.is_finite() {
+                    reach = reach.max(q.abs().max_element());
+                } else if v.is_finite() {
+                    overflow = true;
+                }
+            }
+        }
+        (reach, overflow)
     }
 }
 
@@ -790,6 +849,7 @@ fn place(
     report: &mut LoadReport,
     textures: &mut TextureCache,
 ) -> Result<(), SceneError> {
+    let (lo, hi) = pending.bounds();
     let PendingMesh {
         raws,
         linear,
@@ -881,6 +941,21 @@ fn place(
             .push(format!("{where_}: {ctx} ({}{more}): {w}", shown.join(", ")));
     }
     if out.len() == first {
+        // A mesh small against its distance from the scene's centre (which the other meshes
+        // set) collapses when stored in f32 relative to it: f32 keeps 24 bits, so a mesh
+        // below ~1e-4 of that distance loses its shape, though it has area in f64.
+        let extent = (hi - lo).max_element();
+        let dist = (lo - origin).abs().max((hi - origin).abs()).max_element();
+        if extent.is_finite() && extent > 0.0 && extent < dist * 1e-4 {
+            return Err(cx.invalid(
+                span,
+                &ctx,
+                format!(
+                    "all {total} triangles collapse when stored in f32 relative to the scene's centre {:?} (the middle of all meshes): the mesh is {extent:e} across at {dist:e} from it, below f32's precision there; expected the meshes nearer each other (or fewer far-away ones)",
+                    origin.to_array()
+                ),
+            ));
+        }
         return Err(cx.invalid(
             span,
             &ctx,
