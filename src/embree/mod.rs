@@ -347,6 +347,44 @@ impl fmt::Debug for SceneBuilder {
 }
 
 /// Releases a geometry handle on every exit path of `add_triangles`.
+/// Allocates buffer slot 0 of `kind` (with `format`) of `geometry` for `data.len()`
+/// elements of `size_of::<T>()` bytes, and copies `data` into it. `T` must be the element
+/// layout Embree documents for `format` (the callers pass `[f32; 3]` for FLOAT3, `[u32; 3]`
+/// for UINT3, `[f32; 4]` for FLOAT4, `u32` for UINT).
+fn fill_new_buffer<T: Copy>(
+    device: &DeviceInner,
+    geometry: &GeometryGuard,
+    (kind, format): (sys::RTCBufferType, sys::RTCFormat),
+    data: &[T],
+    call: &'static str,
+) -> Result<(), EmbreeError> {
+    // SAFETY: `geometry` is a valid geometry of `device`; the stride is T's size, which
+    // matches `format` (see the doc).
+    let ptr = unsafe {
+        sys::rtcSetNewGeometryBuffer(
+            geometry.0,
+            kind,
+            0,
+            format,
+            std::mem::size_of::<T>(),
+            data.len(),
+        )
+    };
+    device.check(call)?;
+    if ptr.is_null() {
+        return Err(EmbreeError::Device {
+            call: "rtcSetNewGeometryBuffer",
+            code: ErrorCode::OutOfMemory,
+            message: "returned NULL".into(),
+        });
+    }
+    // SAFETY: Embree allocated `data.len() * size_of::<T>()` bytes at `ptr` (checked
+    // non-NULL, 16-byte aligned, so aligned for T), `data` is a valid slice of the same byte
+    // length, and Embree's fresh buffer cannot overlap it.
+    unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), ptr as *mut T, data.len()) };
+    Ok(())
+}
+
 struct GeometryGuard(sys::RTCGeometry);
 
 impl Drop for GeometryGuard {
@@ -472,54 +510,23 @@ impl SceneBuilder {
         }
         let geometry = GeometryGuard(geometry);
 
-        // SAFETY: `geometry` is a valid triangle geometry; slot 0 with FLOAT3 and a 12-byte
-        // stride is the vertex buffer layout Embree documents. Embree over-allocates vertex
-        // buffers so that the last element can be read with a 16-byte load.
-        let vertex_ptr = unsafe {
-            sys::rtcSetNewGeometryBuffer(
-                geometry.0,
-                sys::RTC_BUFFER_TYPE_VERTEX,
-                0,
-                sys::RTC_FORMAT_FLOAT3,
-                std::mem::size_of::<[f32; 3]>(),
-                positions.len(),
-            )
-        };
-        device.check("rtcSetNewGeometryBuffer(vertex)")?;
-        // SAFETY: as above, for the index buffer (UINT3, 12-byte stride).
-        let index_ptr = unsafe {
-            sys::rtcSetNewGeometryBuffer(
-                geometry.0,
-                sys::RTC_BUFFER_TYPE_INDEX,
-                0,
-                sys::RTC_FORMAT_UINT3,
-                std::mem::size_of::<[u32; 3]>(),
-                indices.len(),
-            )
-        };
-        device.check("rtcSetNewGeometryBuffer(index)")?;
-        if vertex_ptr.is_null() || index_ptr.is_null() {
-            return Err(EmbreeError::Device {
-                call: "rtcSetNewGeometryBuffer",
-                code: ErrorCode::OutOfMemory,
-                message: "returned NULL".into(),
-            });
-        }
-        // SAFETY: Embree allocated `len * 12` bytes at each pointer (checked non-NULL, at least
-        // 4-byte aligned: Embree aligns buffers to 16), the sources are valid slices of the
-        // same byte length, and Embree's fresh buffers cannot overlap Rust's slices.
-        unsafe {
-            std::ptr::copy_nonoverlapping(
-                positions.as_ptr(),
-                vertex_ptr as *mut [f32; 3],
-                positions.len(),
-            );
-            std::ptr::copy_nonoverlapping(
-                indices.as_ptr(),
-                index_ptr as *mut [u32; 3],
-                indices.len(),
-            );
-        }
+        // Slot 0 with FLOAT3 and UINT3, 12-byte strides: the triangle layouts Embree
+        // documents. Embree over-allocates vertex buffers so that the last element can be
+        // read with a 16-byte load.
+        fill_new_buffer(
+            device,
+            &geometry,
+            (sys::RTC_BUFFER_TYPE_VERTEX, sys::RTC_FORMAT_FLOAT3),
+            positions,
+            "rtcSetNewGeometryBuffer(vertex)",
+        )?;
+        fill_new_buffer(
+            device,
+            &geometry,
+            (sys::RTC_BUFFER_TYPE_INDEX, sys::RTC_FORMAT_UINT3),
+            indices,
+            "rtcSetNewGeometryBuffer(index)",
+        )?;
         // SAFETY: a valid geometry whose buffers are set and filled.
         unsafe { sys::rtcCommitGeometry(geometry.0) };
         device.check("rtcCommitGeometry")?;
@@ -570,49 +577,25 @@ impl SceneBuilder {
         let geometry = GeometryGuard(geometry);
         let vertices: [[f32; 4]; 2] = [[a[0], a[1], a[2], radius], [b[0], b[1], b[2], radius]];
         let index: [u32; 1] = [0];
-        // SAFETY: `geometry` is a valid curve geometry; slot 0 of the vertex buffer with
-        // FLOAT4 (x, y, z, radius) and a 16-byte stride, and an index buffer of UINT (the
-        // first vertex of each segment) with a 4-byte stride, are the layouts Embree documents
-        // for linear curves.
-        let vertex_ptr = unsafe {
-            sys::rtcSetNewGeometryBuffer(
-                geometry.0,
-                sys::RTC_BUFFER_TYPE_VERTEX,
-                0,
-                sys::RTC_FORMAT_FLOAT4,
-                std::mem::size_of::<[f32; 4]>(),
-                vertices.len(),
-            )
-        };
-        device.check("rtcSetNewGeometryBuffer(curve vertex)")?;
-        // SAFETY: as above.
-        let index_ptr = unsafe {
-            sys::rtcSetNewGeometryBuffer(
-                geometry.0,
-                sys::RTC_BUFFER_TYPE_INDEX,
-                0,
-                sys::RTC_FORMAT_UINT,
-                std::mem::size_of::<u32>(),
-                index.len(),
-            )
-        };
-        device.check("rtcSetNewGeometryBuffer(curve index)")?;
-        if vertex_ptr.is_null() || index_ptr.is_null() {
-            return Err(EmbreeError::Device {
-                call: "rtcSetNewGeometryBuffer",
-                code: ErrorCode::OutOfMemory,
-                message: "returned NULL".into(),
-            });
-        }
-        // SAFETY: Embree allocated the byte lengths copied here at each pointer (non-NULL,
-        // 16-byte aligned), and its fresh buffers cannot overlap the local arrays.
+        // Slot 0 of the vertex buffer with FLOAT4 (x, y, z, radius) and a 16-byte stride,
+        // and an index buffer of UINT (the first vertex of each segment) with a 4-byte
+        // stride: the layouts Embree documents for linear curves.
+        fill_new_buffer(
+            device,
+            &geometry,
+            (sys::RTC_BUFFER_TYPE_VERTEX, sys::RTC_FORMAT_FLOAT4),
+            &vertices,
+            "rtcSetNewGeometryBuffer(curve vertex)",
+        )?;
+        fill_new_buffer(
+            device,
+            &geometry,
+            (sys::RTC_BUFFER_TYPE_INDEX, sys::RTC_FORMAT_UINT),
+            &index,
+            "rtcSetNewGeometryBuffer(curve index)",
+        )?;
+        // SAFETY: a valid geometry; the mask is any 32-bit value.
         unsafe {
-            std::ptr::copy_nonoverlapping(
-                vertices.as_ptr(),
-                vertex_ptr as *mut [f32; 4],
-                vertices.len(),
-            );
-            std::ptr::copy_nonoverlapping(index.as_ptr(), index_ptr as *mut u32, index.len());
             sys::rtcSetGeometryMask(geometry.0, mask);
         }
         device.check("rtcSetGeometryMask")?;
