@@ -50,50 +50,51 @@ impl Prepared {
 pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
     let t = Instant::now();
     let device = embree::Device::new()?;
-    let mut b = device.scene_builder()?;
-    // Embree's own default: the high-quality (SAH spatial split) build costs seconds at 10^6
-    // triangles for a few percent of tracing speed.
-    b.set_build_quality(embree::BuildQuality::Medium);
-    let mut geom_mesh = Vec::new();
-    for (i, m) in scene.meshes.iter().enumerate() {
-        if m.indices.is_empty() {
-            continue;
+    // The meshes in scene order (geometry IDs 0.. for the non-empty ones), the same in
+    // both scenes, so that geometry IDs and triangle keys agree between them.
+    let meshes = |filter: bool| -> Result<(embree::SceneBuilder, Vec<usize>), EmbreeError> {
+        let mut b = device.scene_builder()?;
+        // Embree's own default: the high-quality (SAH spatial split) build costs seconds at
+        // 10^6 triangles for a few percent of tracing speed.
+        b.set_build_quality(embree::BuildQuality::Medium);
+        b.set_context_filter(filter);
+        let mut geom_mesh = Vec::new();
+        for (i, m) in scene.meshes.iter().enumerate() {
+            if m.indices.is_empty() {
+                continue;
+            }
+            let g = b.add_triangles(&m.positions, &m.indices)? as usize;
+            if geom_mesh.len() <= g {
+                geom_mesh.resize(g + 1, usize::MAX);
+            }
+            geom_mesh[g] = i;
         }
-        let g = b.add_triangles(&m.positions, &m.indices)? as usize;
-        if geom_mesh.len() <= g {
-            geom_mesh.resize(g + 1, usize::MAX);
-        }
-        geom_mesh[g] = i;
-    }
+        Ok((b, geom_mesh))
+    };
+    let lamps: Vec<usize> = (0..scene.lights.len())
+        .filter(|&li| {
+            let r = scene.lights[li].radius as f32;
+            r > 0.0 && r.is_finite()
+        })
+        .collect();
+    // Shadow rays trace the meshes with the receiver-exclusion filter; where there are
+    // lamps, primary rays trace a scene of their own with them (see `Prepared::shadow`).
+    let (mut b, mut geom_mesh) = meshes(lamps.is_empty())?;
     // The lamps: capsules seen by primary rays only (embree::LAMP_MASK).
-    for (li, l) in scene.lights.iter().enumerate() {
-        let r = l.radius as f32;
-        if !(r > 0.0 && r.is_finite()) {
-            continue;
-        }
+    for &li in &lamps {
+        let l = &scene.lights[li];
         let rel = |p: glam::DVec3| (p - scene.origin).as_vec3().to_array();
-        let g = b.add_capsule(rel(l.a), rel(l.b), r, embree::LAMP_MASK)? as usize;
+        let g = b.add_capsule(rel(l.a), rel(l.b), l.radius as f32, embree::LAMP_MASK)? as usize;
         if geom_mesh.len() <= g {
             geom_mesh.resize(g + 1, usize::MAX);
         }
         geom_mesh[g] = scene.meshes.len() + li;
     }
-    let has_lamps = geom_mesh
-        .iter()
-        .any(|&m| m >= scene.meshes.len() && m != usize::MAX);
-    b.set_context_filter(!has_lamps);
     let embree = b.commit()?;
-    let shadow = if has_lamps {
-        let mut b = device.scene_builder()?;
-        b.set_build_quality(embree::BuildQuality::Medium);
-        // The receiver-exclusion filter of the sampled side.
-        b.set_context_filter(true);
-        for m in scene.meshes.iter().filter(|m| !m.indices.is_empty()) {
-            b.add_triangles(&m.positions, &m.indices)?;
-        }
-        Some(b.commit()?)
-    } else {
+    let shadow = if lamps.is_empty() {
         None
+    } else {
+        Some(meshes(true)?.0.commit()?)
     };
     Ok(Prepared {
         embree,
