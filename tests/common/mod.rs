@@ -2,6 +2,7 @@
 //! several shadow methods over them.
 #![allow(dead_code)]
 
+pub mod cli;
 pub mod intervals;
 
 use std::path::{Path, PathBuf};
