@@ -315,6 +315,12 @@ fn report_files_exist_and_the_page_links_only_to_them() {
 fn report_renders_in_chromium() {
     let chromium = Path::new("/usr/bin/chromium");
     if !chromium.exists() {
+        // CI installs Debian's chromium (.ci/run): there the check must run, never skip.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but /usr/bin/chromium is missing: .ci/run installs Debian's chromium \
+             so that the report is checked in a real browser"
+        );
         println!(
             "SKIPPED: /usr/bin/chromium is missing (apt-get install chromium to run this check)"
         );

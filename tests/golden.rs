@@ -1,14 +1,27 @@
-//! Golden outputs: every command's output as it was before the pipeline was unified
-//! (issue 12), so that a restructuring of the code cannot change a user's results unseen.
+//! Golden outputs: every command's output as recorded, so that a restructuring of the code
+//! cannot change a user's results unseen. Each record guards one of the renderer's promises:
 //!
-//! - Images: the shipped scenes rendered by `penumbra render` at a reduced size with each
-//!   shadow method (and, on the 114-triangle sample B, with every candidate-selection
-//!   structure), as PNG and, for analytic shadows, as EXR (linear f32: any change of a
-//!   pixel's bits shows). Compared by SHA-256 of the file's bytes.
-//! - `penumbra probe`: its whole CSV (17 significant digits), analytic and sampled.
-//! - `compare`, `stats`, `stability`, `scaling`: their CSV headers and table column
-//!   headers (their numbers hold timings, which differ from run to run), and the images
-//!   `compare` writes, by hash.
+//! - Images (`render ...`): the shipped scenes rendered by `penumbra render` at a reduced
+//!   size with each shadow method (and, on the 114-triangle sample B, with every
+//!   candidate-selection structure), as PNG and, for analytic and sampled shadows, as EXR
+//!   (linear f32: a one-ulp change of any pixel shows). Compared by SHA-256 of the file's
+//!   bytes. They guard "the same scene and flags give the same bytes", on every host, and
+//!   "every selection structure gives the same shadows" (sample B's EXRs share one hash).
+//! - `penumbra probe` (`probe ...`): its whole CSV (17 significant digits), analytic and
+//!   sampled: the shadow values and visible intervals at given points, bit for bit.
+//! - `compare` images: the report's pictures, exact whatever the timings.
+//! - `compare`, `stats`, `stability`, `scaling` headers: their CSV headers and table column
+//!   headers verbatim (their numbers hold timings, which differ from run to run): the
+//!   formats scripts read.
+//!
+//! Exact on every x86 host: Embree picks its ISA (SSE4.2, AVX, AVX2, AVX-512) at run time,
+//! and its hit distances and barycentrics differ in their low bits between ISAs (rcp
+//! approximations, FMA). The renderer takes only the hit triangle from Embree and computes
+//! the hit point, barycentrics and everything after them in f64 from the triangle and the
+//! ray, and the sampled side takes only occlusion booleans, so the bytes do not depend on
+//! the ISA. This test proves it on the host it runs on: the images and probe CSVs are
+//! measured with Embree's own choice and again with each ISA the host supports forced
+//! through `PENUMBRA_EMBREE_CONFIG=isa=...`, and every run must equal the one record.
 //!
 //! The hashes live in tests/golden/hashes.txt. After a change that is meant to change an
 //! output, rerun with `PENUMBRA_BLESS=1` to rewrite the file, and say why in the commit.
@@ -23,8 +36,45 @@ use sha2::{Digest, Sha256};
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_penumbra"));
-    c.current_dir(common::repo());
+    c.current_dir(common::repo())
+        .env_remove(penumbra::embree::CONFIG_ENV);
     c
+}
+
+/// `bin()` with Embree's configuration string set to `config` (Embree's own ISA choice when
+/// None).
+fn bin_with(config: Option<&str>) -> Command {
+    let mut c = bin();
+    if let Some(config) = config {
+        c.env(penumbra::embree::CONFIG_ENV, config);
+    }
+    c
+}
+
+/// The Embree ISAs this host can run, as configuration strings: SSE4.2 on every x86-64
+/// machine this project supports, then AVX, AVX2 and AVX-512 (Embree's SKX target) where
+/// the CPU has them.
+fn forced_isas() -> Vec<&'static str> {
+    let mut v = vec!["isa=sse4.2"];
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            v.push("isa=avx");
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            v.push("isa=avx2");
+        }
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512cd")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            v.push("isa=avx512");
+        }
+    }
+    v
 }
 
 fn out_dir(name: &str) -> PathBuf {
@@ -56,10 +106,11 @@ fn first_line(s: &str) -> String {
     s.lines().next().unwrap_or("").to_string()
 }
 
-/// What this test measures: name -> value (a hash, or a header line verbatim).
-fn measure() -> BTreeMap<String, String> {
+/// The images and probe CSVs, rendered with Embree configured by `config`: name -> hash.
+fn measure_traced(config: Option<&str>) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
-    let d = out_dir("render");
+    let tag = config.unwrap_or("default").replace(['=', '.'], "-");
+    let d = out_dir(&format!("render-{tag}"));
     let size = [
         "--width",
         "96",
@@ -139,7 +190,7 @@ fn measure() -> BTreeMap<String, String> {
     for (name, scene, args, ext) in renders {
         let out = d.join(format!("{name}.{ext}"));
         run_ok(
-            bin()
+            bin_with(config)
                 .arg("render")
                 .arg(format!("scenes/{scene}.toml"))
                 .args(size)
@@ -175,7 +226,7 @@ fn measure() -> BTreeMap<String, String> {
     ] {
         for scene in ["sample-a", "glossy-tubes"] {
             let o = run_ok(
-                bin()
+                bin_with(config)
                     .arg("probe")
                     .arg(format!("scenes/{scene}.toml"))
                     .arg("--points")
@@ -186,6 +237,15 @@ fn measure() -> BTreeMap<String, String> {
             m.insert(format!("probe {scene} {name}"), hex(&o.stdout));
         }
     }
+    let _ = std::fs::remove_dir_all(&d);
+    m
+}
+
+/// What this test measures: name -> value (a hash, or a header line verbatim), with
+/// Embree's own choice of ISA.
+fn measure() -> BTreeMap<String, String> {
+    let mut m = measure_traced(None);
+    let d = out_dir("commands");
 
     // Compare: the CSV header, and the images it writes (exact, whatever the timings).
     let cd = d.join("compare");
@@ -376,16 +436,37 @@ fn outputs_match_the_golden_record() {
     }
     let want = read_golden(&p);
     assert!(!want.is_empty(), "{}: no golden record", p.display());
+    let mut diffs = differences(&want, &now, "");
+    // The same images and probe CSVs under every ISA this host supports.
+    for isa in forced_isas() {
+        diffs.extend(differences(&want, &measure_traced(Some(isa)), isa));
+    }
+    assert!(diffs.is_empty(), "outputs changed:\n{}", diffs.join("\n"));
+}
+
+/// Where `now` differs from the record `want`; with a `config`, `now` holds only the traced
+/// outputs, compared with their records.
+fn differences(
+    want: &BTreeMap<String, String>,
+    now: &BTreeMap<String, String>,
+    config: &str,
+) -> Vec<String> {
     let mut diffs = Vec::new();
-    for (k, v) in &want {
+    let at = if config.is_empty() {
+        String::new()
+    } else {
+        format!(" (Embree {config})")
+    };
+    for (k, v) in want {
         match now.get(k) {
             Some(x) if x == v => {}
-            Some(x) => diffs.push(format!("{k}:\n  golden {v}\n  now    {x}")),
-            None => diffs.push(format!("{k}: no longer produced")),
+            Some(x) => diffs.push(format!("{k}{at}:\n  golden {v}\n  now    {x}")),
+            None if config.is_empty() => diffs.push(format!("{k}: no longer produced")),
+            None => {}
         }
     }
     for k in now.keys().filter(|k| !want.contains_key(*k)) {
-        diffs.push(format!("{k}: new output, not in the golden record"));
+        diffs.push(format!("{k}{at}: new output, not in the golden record"));
     }
-    assert!(diffs.is_empty(), "outputs changed:\n{}", diffs.join("\n"));
+    diffs
 }

@@ -229,6 +229,10 @@ impl DeviceInner {
     }
 }
 
+/// The environment variable whose value [`Device::new`] passes to `rtcNewDevice`: Embree's
+/// configuration string (`isa=sse4.2`, `threads=2`, `verbose=1`, comma-separated).
+pub const CONFIG_ENV: &str = "PENUMBRA_EMBREE_CONFIG";
+
 /// An Embree device. Cheap to clone (reference-counted); released when the last clone and the
 /// last [`Scene`] made from it are dropped. `Send + Sync`.
 #[derive(Clone)]
@@ -245,9 +249,19 @@ impl fmt::Debug for Device {
 }
 
 impl Device {
-    /// A device with Embree's default configuration.
+    /// A device with Embree's default configuration, or with the configuration string in
+    /// the environment variable [`CONFIG_ENV`] where it is set (for instance `isa=sse4.2`
+    /// to pin the ISA Embree would otherwise pick at run time from the CPU; Debian's Embree
+    /// 3.13.5 reads no `~/.embree3` file).
     pub fn new() -> Result<Device, EmbreeError> {
-        Device::with_config("")
+        match std::env::var(CONFIG_ENV) {
+            Ok(config) => Device::with_config(&config),
+            Err(std::env::VarError::NotPresent) => Device::with_config(""),
+            Err(std::env::VarError::NotUnicode(_)) => Err(EmbreeError::InvalidInput(format!(
+                "{CONFIG_ENV} is not valid UTF-8: expected an Embree configuration string \
+                 such as isa=sse4.2"
+            ))),
+        }
     }
 
     /// A device with an Embree configuration string, e.g. `"threads=4,verbose=1"`.

@@ -108,6 +108,20 @@ pub fn inset(p: DVec3, v: [DVec3; 3], eps: f64) -> DVec3 {
     b[0] * v[0] + b[1] * v[1] + b[2] * v[2]
 }
 
+/// The barycentric coordinates `(u, v)` of `p` in triangle `v` (the weights of `v[1]` and
+/// `v[2]`, Embree's convention), for a point in the triangle's plane; the centroid's for a
+/// degenerate triangle.
+pub fn barycentric(p: DVec3, v: [DVec3; 3]) -> (f64, f64) {
+    let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+    let n = e1.cross(e2);
+    let n2 = n.length_squared();
+    if !(n2 > 0.0) || !n2.is_finite() {
+        return (1.0 / 3.0, 1.0 / 3.0);
+    }
+    let d = p - v[0];
+    (d.cross(e2).dot(n) / n2, e1.cross(d).dot(n) / n2)
+}
+
 /// The scene's size for [`hit_offset`]: its bounding-box diagonal, lights included (0 when
 /// not finite).
 pub fn scene_size(scene: &Scene) -> f64 {
@@ -305,12 +319,24 @@ pub fn trace_pixels(
                 let mesh: &Mesh = &scene.meshes[gm];
                 let tri = hit.prim_id as usize;
                 let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
-                let (u, v) = (hit.u as f64, hit.v as f64);
                 // The hit point from the triangle's own vertices, in f64: it lies on the
-                // triangle to rounding, which eye + t dir in f32 would not.
-                let rel = plane_hit(eye_d, dirs[j], [v0, v1, v2])
-                    .unwrap_or_else(|| v0 + u * (v1 - v0) + v * (v2 - v0));
-                let rel = inset(rel, [v0, v1, v2], in_plane_error(rel, size));
+                // triangle to rounding, which eye + t dir in f32 would not. Of Embree's hit
+                // only the triangle is used: its t, u and v bits depend on the ISA Embree
+                // picks at run time (rcp approximations, FMA), and everything below is a
+                // function of the triangle and the ray alone, so the image is the same on
+                // every host. Embree's barycentrics stand in only where the ray runs in the
+                // triangle's plane.
+                let (rel, (u, v)) = match plane_hit(eye_d, dirs[j], [v0, v1, v2]) {
+                    Some(p) => {
+                        let p = inset(p, [v0, v1, v2], in_plane_error(p, size));
+                        (p, barycentric(p, [v0, v1, v2]))
+                    }
+                    None => {
+                        let (u, v) = (hit.u as f64, hit.v as f64);
+                        let p = v0 + u * (v1 - v0) + v * (v2 - v0);
+                        (inset(p, [v0, v1, v2], in_plane_error(p, size)), (u, v))
+                    }
+                };
                 let point = origin + rel;
                 let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
                 if ng == DVec3::ZERO {
@@ -361,4 +387,30 @@ pub fn trace_pixels(
         }
     });
     (samples, lamps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `barycentric` inverts `v0 + u (v1 - v0) + v (v2 - v0)` to f64 rounding (a few ulps of
+    /// the coordinates' size, here 1e3), inside and outside the triangle.
+    #[test]
+    fn barycentric_inverts_the_interpolation() {
+        let t = [
+            DVec3::new(1e3, -2.0, 5.0),
+            DVec3::new(1e3 + 3.0, 1.0, 5.5),
+            DVec3::new(1e3 - 1.0, 4.0, 4.0),
+        ];
+        for (u, v) in [(0.2, 0.3), (0.0, 0.0), (1.0, 0.0), (0.5, 0.5), (-0.1, 1.2)] {
+            let p = t[0] + u * (t[1] - t[0]) + v * (t[2] - t[0]);
+            let (bu, bv) = barycentric(p, t);
+            assert!(
+                (bu - u).abs() < 1e-12 && (bv - v).abs() < 1e-12,
+                "{u} {v}: {bu} {bv}"
+            );
+        }
+        let flat = [DVec3::ZERO, DVec3::X, 2.0 * DVec3::X];
+        assert_eq!(barycentric(DVec3::X, flat), (1.0 / 3.0, 1.0 / 3.0));
+    }
 }
