@@ -100,6 +100,17 @@ pub struct LinearLight {
 /// about as far, stay finite in f64 (1e150 squared is 1e300).
 pub const MAX_LIGHT_LENGTH: f64 = 1e150;
 
+/// How far the lights may reach against the size of the geometry they light: the scene's
+/// bounding box with a light in it may be at most this many times the diagonal of the
+/// meshes' own box. Both shadow methods test a receiver from a point moved off its surface
+/// by a margin that covers the analytic side's f64 rounding in the light's frame, whose
+/// coordinates span the whole scene, lights included: 1024 roundings of the scene's size,
+/// 1.1e-13 of it (`render::primary::hit_offset`). Within this ratio that margin stays
+/// below 1.1e-6 of the geometry, a tenth of a pixel of a 4K view of it; a light 2e12
+/// long over a floor 5 across would lift every receiver by 0.2 and make the irradiance
+/// wrong by percents, so such a scene is refused rather than rendered wrong.
+pub const MAX_REACH_OVER_EXTENT: f64 = 1e7;
+
 /// Default display radius of a lamp, as a fraction of its length.
 pub const DEFAULT_LAMP_RADIUS: f64 = 0.01;
 
@@ -195,6 +206,24 @@ impl LinearLight {
             Ok(p)
         } else {
             Err(p)
+        }
+    }
+
+    /// The diagonal of the box around the geometry's box `[lo, hi]` and this light, over the
+    /// geometry's own diagonal: at most [`MAX_REACH_OVER_EXTENT`] for a scene the shadow
+    /// methods resolve. `Ok` with the ratio, or `Err` with it; a geometry of no extent (or
+    /// none) bounds nothing and gives `Ok(0)`.
+    pub fn check_reach(&self, lo: DVec3, hi: DVec3) -> Result<f64, f64> {
+        let extent = (hi - lo).length();
+        if !(extent > 0.0) || !extent.is_finite() {
+            return Ok(0.0);
+        }
+        let reach = (hi.max(self.a).max(self.b) - lo.min(self.a).min(self.b)).length();
+        let ratio = reach / extent;
+        if ratio <= MAX_REACH_OVER_EXTENT {
+            Ok(ratio)
+        } else {
+            Err(ratio)
         }
     }
 

@@ -266,6 +266,7 @@ pub fn probe(
     points: &[ProbePoint],
     opts: &ProbeOptions,
 ) -> Result<Vec<ProbeRow>, ProbeError> {
+    crate::render::check_range(scene)?;
     let receivers: Vec<Receiver> = points
         .iter()
         .enumerate()

@@ -1,6 +1,8 @@
 //! Issue 13, item 9 (finite inputs whose products overflow: refused before any work, and no
 //! non-finite pixel ever written) and the misleading messages (each names the real cause).
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -288,4 +290,60 @@ fn far_meshes_name_the_real_cause() {
         ],
         &["degenerate"],
     );
+}
+
+/// A light that reaches too far against the meshes' size is refused at its line, in the
+/// render and the probe alike; within the accepted range the irradiance holds: a light
+/// 4e7 long (7e6 times the 5.7-unit floor) lights the floor as one 4e3 long does, to the
+/// finite-length factor (1 - 1e-6 at h = 3) and the receiver offset (1.1e-13 of 4e7 = 4.4e-6
+/// against h = 3: 1.5e-6), where a light 4e12 long lifted every receiver by 0.4 and was
+/// 5-8% too bright.
+#[test]
+fn lights_reaching_beyond_the_geometry_are_refused_and_within_it_are_right() {
+    use common::cli::{out_dir, refused, s as p, succeeds};
+    let d = out_dir("reach");
+    let scene = |half: &str| {
+        let f = d.join(format!("l{half}.toml"));
+        std::fs::write(
+            &f,
+            format!("{SCENE}[[light]]\na = [-{half}, 0, 3]\nb = [{half}, 0, 3]\nradius = 0\n{TRI}"),
+        )
+        .unwrap();
+        f
+    };
+    let far = scene("2e12");
+    let pts = d.join("pts.csv");
+    std::fs::write(&pts, "x,y,z,nx,ny,nz\n0,0,0,0,0,1\n").unwrap();
+    let needles = [
+        "l2e12.toml:8",
+        "light 1",
+        "reaches 7.071e11 times",
+        "expected lights within 1e7",
+    ];
+    refused(&["render", p(&far), "-o", p(&d.join("far.png"))], &needles);
+    refused(&["probe", p(&far), "--points", p(&pts)], &needles);
+    assert!(!d.join("far.png").exists());
+
+    let render = |half: &str| -> Vec<f32> {
+        let out = d.join(format!("l{half}.exr"));
+        succeeds(&[
+            "render",
+            p(&scene(half)),
+            "--shadows",
+            "none",
+            "-o",
+            p(&out),
+            "-q",
+        ]);
+        image::open(&out).unwrap().to_rgb32f().into_raw()
+    };
+    let (near, long) = (render("2e3"), render("2e7"));
+    let mut lit = 0;
+    for (a, b) in near.iter().zip(&long) {
+        if *a > 0.0 {
+            lit += 1;
+            assert!(((b - a) / a).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+    assert!(lit > 100, "{lit} lit channels");
 }

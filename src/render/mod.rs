@@ -382,6 +382,23 @@ pub enum RenderError {
     /// A light's or the ambient's value overflows the image's f32 range.
     #[error("{0}: expected values whose products stay finite in f32 (at most 3.4e38)")]
     Overflow(String),
+    /// A light reaches too far against the size of the meshes for the shadow methods'
+    /// rounding margin ([`crate::light::MAX_REACH_OVER_EXTENT`]).
+    #[error(
+        "light {light} reaches {ratio:.3e} times the meshes' extent ({extent:.3e} across): \
+         expected lights within {max:e} times it, where the receiver offset (1.1e-13 of the \
+         scene's size) stays below 1.1e-6 of the geometry; shorten the light or bring it nearer"
+    )]
+    Reach {
+        /// The light, from 1.
+        light: usize,
+        /// The scene's size with that light over the meshes' diagonal.
+        ratio: f64,
+        /// The meshes' diagonal.
+        extent: f64,
+        /// The largest ratio accepted.
+        max: f64,
+    },
     /// The render would not fit in memory (estimated before allocating).
     #[error(transparent)]
     TooLarge(#[from] tiles::TooLarge),
@@ -515,7 +532,9 @@ pub fn render_within(
 
 /// Refuses, before any work, values whose products overflow the frame's f32: a light whose
 /// intensity x length x colour, or an ambient or background that is not finite in f32
-/// (`ambient = 1e308` is infinite once stored), would write inf or NaN pixels.
+/// (`ambient = 1e308` is infinite once stored), would write inf or NaN pixels; and a light
+/// that reaches too far against the meshes' size, whose shadows and irradiance the
+/// receiver offset would make wrong ([`LinearLight::check_reach`](crate::light::LinearLight::check_reach)).
 pub fn check_range(scene: &Scene) -> Result<(), RenderError> {
     for (i, l) in scene.lights.iter().enumerate() {
         if let Err(p) = l.check_power() {
@@ -526,6 +545,17 @@ pub fn check_range(scene: &Scene) -> Result<(), RenderError> {
                 l.intensity,
                 l.length(),
             )));
+        }
+    }
+    let (lo, hi) = scene.mesh_bounds();
+    for (i, l) in scene.lights.iter().enumerate() {
+        if let Err(ratio) = l.check_reach(lo, hi) {
+            return Err(RenderError::Reach {
+                light: i + 1,
+                ratio,
+                extent: (hi - lo).length(),
+                max: crate::light::MAX_REACH_OVER_EXTENT,
+            });
         }
     }
     for (name, v) in [

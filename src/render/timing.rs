@@ -104,6 +104,7 @@ impl<'a> Shared<'a> {
         shadow_rays: bool,
         rows_done: &(dyn Fn(u64) + Sync),
     ) -> Result<Shared<'a>, RenderError> {
+        super::check_range(scene)?;
         let prepared = super::prepare_with(scene, shadow_rays)?;
         let t = Instant::now();
         let rows = std::sync::atomic::AtomicU64::new(0);

@@ -244,6 +244,24 @@ pub fn load_str_with_report(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(a, b), (c, d)| (a.min(c), b.max(d)),
     );
+    // Caught here with the line, as the renderer would refuse the scene without one.
+    for (i, (light, d)) in lights.iter().zip(&desc.light).enumerate() {
+        if let Err(ratio) = light.check_reach(lo, hi) {
+            return Err(cx.invalid(
+                d.get_ref().b.span(),
+                &format!("light {}", i + 1),
+                format!(
+                    "the light (length {:e}) reaches {ratio:.3e} times the meshes' extent \
+                     ({:.3e} across): expected lights within {:e} times it, where the receiver \
+                     offset (1.1e-13 of the scene's size) stays below 1.1e-6 of the geometry; \
+                     shorten the light or bring it nearer",
+                    light.length(),
+                    (hi - lo).length(),
+                    crate::light::MAX_REACH_OVER_EXTENT
+                ),
+            ));
+        }
+    }
     let origin = if lo.is_finite() && hi.is_finite() {
         0.5 * (lo + hi)
     } else {

@@ -300,8 +300,9 @@ impl Scene {
         self.meshes.iter().map(Mesh::triangle_count).sum()
     }
 
-    /// Axis-aligned bounds of all vertices and light endpoints, as (min, max).
-    pub fn bounds(&self) -> (DVec3, DVec3) {
+    /// Axis-aligned bounds of the meshes' vertices (world space), as (min, max); inverted
+    /// (infinite) when there is no vertex.
+    pub fn mesh_bounds(&self) -> (DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for m in &self.meshes {
@@ -311,6 +312,12 @@ impl Scene {
                 hi = hi.max(p);
             }
         }
+        (lo, hi)
+    }
+
+    /// Axis-aligned bounds of all vertices and light endpoints, as (min, max).
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        let (mut lo, mut hi) = self.mesh_bounds();
         for l in &self.lights {
             lo = lo.min(l.a).min(l.b);
             hi = hi.max(l.a).max(l.b);
