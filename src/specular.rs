@@ -76,13 +76,17 @@ impl Gloss {
         self.r != DVec3::ZERO
     }
 
-    /// The normalised lobe (m + 2)/(2 pi) max(0, r . w)^m toward unit direction w.
+    /// The normalised lobe (m + 2)/(2 pi) max(0, r . w)^m toward unit direction w, 0 where
+    /// r . w <= 0 for every m: at m = 0 too, where `0^0 = 1` would light the half-space
+    /// behind the lobe that the analytic side clips (r . w > 0), so that both sides take the
+    /// lobe's limit m -> 0+ (a constant over the half-space it faces).
     #[inline]
     pub fn lobe(&self, w: DVec3) -> f64 {
-        if !self.is_active() {
+        let c = self.r.dot(w);
+        if !self.is_active() || !(c > 0.0) {
             return 0.0;
         }
-        phong_norm(self.exponent) * self.r.dot(w).max(0.0).powf(self.exponent)
+        phong_norm(self.exponent) * c.powf(self.exponent)
     }
 }
 
@@ -433,8 +437,8 @@ mod tests {
         DVec3::from_array(v).normalize()
     }
 
-    /// The specular integral against the oracle: exponents 1 to 10,000 (and a fractional
-    /// one), receivers at h/L from 1e-6 to 1e6 (twelve decades) beside the light and beyond
+    /// The specular integral against the oracle: exponents 0 (the lobe's limit, a constant
+    /// over the half-space r . w > 0) and 1 to 10,000 (and a fractional one), receivers at h/L from 1e-6 to 1e6 (twelve decades) beside the light and beyond
     /// its end, lobes aimed at a point of the light and off it, both emission profiles,
     /// whole and partial intervals. The bound asserted is the stated 1e-9 relative.
     #[test]
@@ -463,7 +467,7 @@ mod tests {
                         // may fall inside the light.
                         let r = (to_light + DVec3::new(0.0, tilt, -tilt)).normalize();
                         let n = (to_light + unit([0.7, 0.1, 0.2])).normalize();
-                        for m in [1.0, 2.0, 7.0, 37.5, 100.0, 1000.0, 5000.0, 10000.0] {
+                        for m in [0.0, 1.0, 2.0, 7.0, 37.5, 100.0, 1000.0, 5000.0, 10000.0] {
                             let g = Gloss { r, exponent: m };
                             let sk = SpecularKernel::new(&geom, x, n, g);
                             for (s0, s1) in [(0.0, 1.0), (0.2, 0.7), (0.85, 0.86)] {
