@@ -1,4 +1,4 @@
-//! The light model (light-model.md): linear lights, their emission profiles, the horizon
+//! The light model (docs/light-model.md): linear lights, their emission profiles, the horizon
 //! clip and the closed-form irradiance over a visible interval of the light.
 //!
 //! Units: positions in world units; `intensity` I0 is radiant intensity per unit length, so
@@ -116,7 +116,7 @@ pub const DEFAULT_LAMP_RADIUS: f64 = 0.01;
 
 impl LinearLight {
     /// The radiance a camera ray sees on the lamp: that of a Lambertian cylinder of the
-    /// display radius rho that emits the light's intensity, I0 = 2 rho Le (light-model.md),
+    /// display radius rho that emits the light's intensity, I0 = 2 rho Le (docs/light-model.md),
     /// so Le = I0 / (2 rho), times the colour (for an isotropic light, the same display
     /// radiance by convention). Zero where the lamp is not drawn.
     pub fn lamp_radiance(&self) -> [f64; 3] {
@@ -246,7 +246,7 @@ impl LinearLight {
 /// A receiver point seen from one light: everything the closed forms need, computed once.
 ///
 /// Coordinates along the light are `sigma`, the signed world distance from the foot of the
-/// perpendicular dropped from the receiver onto the light's line (light-model.md's `s`).
+/// perpendicular dropped from the receiver onto the light's line (docs/light-model.md, "The kernel's coordinates").
 /// `g(sigma) = n . (p(sigma) - x) = a_n + sigma * b_n` is the cosine numerator; the horizon
 /// clip keeps `g > 0`.
 #[derive(Clone, Copy, Debug)]
@@ -547,7 +547,7 @@ mod tests {
         sum
     }
 
-    /// The integrand of light-model.md evaluated from its definition in sigma.
+    /// The integrand of docs/light-model.md evaluated from its definition in sigma.
     fn reference(k: &Kernel, q0: f64, q1: f64) -> f64 {
         let f = |q: f64| {
             let r2 = k.h * k.h + q * q;

@@ -12,7 +12,7 @@
 //!
 //! The radiance a receiver reflects from one light is `ks * color * S`, with
 //!     S = I0 * integral over t of V f(alpha) max(0, n . w) f_lobe(w) / d^2 dt,
-//! f_lobe = (m + 2)/(2 pi) max(0, r . w)^m: light-model.md's irradiance integrand times the
+//! f_lobe = (m + 2)/(2 pi) max(0, r . w)^m: docs/light-model.md's irradiance integrand times the
 //! lobe, over the same visible intervals and the same horizon clip.
 //!
 //! ## The analytic side

@@ -1,5 +1,5 @@
 //! The two shadow methods converge: the Embree-sampled result approaches the analytic one
-//! as the sample count rises, at the rate light-model.md states for each strategy, on the
+//! as the sample count rises, at the rate docs/light-model.md states for each strategy, on the
 //! shipped scenes and on random ones.
 
 mod common;
@@ -82,10 +82,10 @@ fn slope(err: &[f64]) -> f64 {
 /// Asserts the convergence rates.
 ///
 /// Lit receivers (smooth integrand): stratified (jittered) RMS ~ N^-1.5 and random
-/// ~ N^-0.5, as light-model.md states; regular (midpoint) ~ N^-2 or better.
+/// ~ N^-0.5, as docs/light-model.md states; regular (midpoint) ~ N^-2 or better.
 /// Penumbra receivers: the visibility step makes the stratum that contains it a
 /// Bernoulli trial of weight 1/N, so jittered sampling falls to ~ N^-1 there (the N^-1.5
-/// of light-model.md holds only for smooth integrands); regular ~ N^-1; random ~ N^-0.5.
+/// of docs/light-model.md holds only for smooth integrands); regular ~ N^-1; random ~ N^-0.5.
 /// The bounds allow about +-0.3 around each exponent: a fit over six points of RMS errors
 /// averaged over hundreds of receivers is stable to about +-0.1, and at N = 1 the
 /// asymptotic rate has not set in.

@@ -69,7 +69,7 @@ impl SceneBuilder {
         self
     }
 
-    /// A white tube light from `a` to `b` of `intensity` (light-model.md); `light_color`
+    /// A white tube light from `a` to `b` of `intensity` (docs/light-model.md); `light_color`
     /// and `light_radius` set the colour and the lamp radius of the last light added.
     pub fn light(mut self, a: [f64; 3], b: [f64; 3], intensity: f64) -> Self {
         let mut t = Table::new();

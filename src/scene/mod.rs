@@ -179,7 +179,7 @@ pub enum ShadowMode {
     Analytic,
 }
 
-/// Placement of the N sample points on a light (light-model.md).
+/// Placement of the N sample points on a light (docs/light-model.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampling {

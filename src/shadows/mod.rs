@@ -1,5 +1,5 @@
 //! Shadow methods: for every receiver point and every light, the irradiance E(x) of
-//! light-model.md, computed either exactly (visible light intervals from a light clipper,
+//! docs/light-model.md, computed either exactly (visible light intervals from a light clipper,
 //! integrated in closed form) or by Embree point sampling.
 
 pub mod analytic;

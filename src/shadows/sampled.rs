@@ -1,4 +1,4 @@
-//! The point-sampled baseline (light-model.md): N points per light, each an Embree
+//! The point-sampled baseline (docs/light-model.md): N points per light, each an Embree
 //! occlusion ray, traced as coherent streams (rtcOccluded1M), the fastest of Embree's
 //! query forms on this machine (docs/performance-log.md, "Embree and the shadow rays").
 //!
