@@ -2,7 +2,8 @@
 //! each other in a circle (a module's use of its own submodules aside: a parent declares
 //! and re-exports its children), `rob/` and `conventional/` build on `visibility/` and
 //! neither imports the other, `visibility/` imports neither, and nothing outside `lab/`
-//! imports the lab. (`scripts/import-cycles.py` prints the same graph with every path.)
+//! imports the lab. `cargo test --release --test architecture -- --nocapture` prints the
+//! import graph.
 
 mod common;
 
@@ -167,6 +168,12 @@ fn no_module_imports_another_in_a_circle() {
         g["rob::shadowing"].iter().any(|t| within(t, "visibility")),
         "{g:?}"
     );
+    for (m, to) in &g {
+        eprintln!(
+            "{m} -> {}",
+            to.iter().cloned().collect::<Vec<_>>().join(", ")
+        );
+    }
     assert_eq!(circle(&g), None);
 }
 

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use super::{bucket, check_sectors, FrameTriangles, ResolutionError, Scratch};
 use crate::light::LinearLight;
 use crate::visibility::axis::{axis_contact, seg_r_min, AxisContact};
-use crate::visibility::frame::{sector_of, theta_of};
+use crate::visibility::frame::{sector_of, theta_of, wrap};
 use crate::visibility::{BuildStats, LightPlane, Occluders, QueryCounters};
 
 /// Widening of a triangle's theta range (radians) before it is mapped to sectors, so that
@@ -62,16 +62,6 @@ enum Span {
     All,
     /// First sector (may be negative or >= n: taken modulo n) and last, inclusive.
     Range(i64, i64),
-}
-
-fn wrap(d: f64) -> f64 {
-    if d > PI {
-        d - TAU
-    } else if d <= -PI {
-        d + TAU
-    } else {
-        d
-    }
 }
 
 /// The sector span and the (rounded-down) distance from the axis of triangle `t`.

@@ -23,10 +23,6 @@ use crate::shadows::{analytic, sampled, Method, PassOptions, ShadowResult};
 pub use output::{Frame, OutputError};
 pub use primary::GBuffer;
 
-/// Most worker threads a command accepts (`--threads`): more than any machine's cores, few
-/// enough that starting the pool takes no noticeable time.
-pub const MAX_THREADS: usize = 1024;
-
 /// A scene handed to Embree.
 pub struct Prepared {
     /// The committed Embree scene of primary visibility: the meshes and the lamps.

@@ -12,12 +12,12 @@
 //! cast no shadow, by the convention of `visibility::axis`.
 
 use glam::DVec3;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 use crate::visibility::axis::{classify, cross2, seg_r2_min, AxisContact, Contact};
 #[cfg(test)]
 use crate::visibility::frame::phi_of;
-use crate::visibility::frame::{haversine, theta_of};
+use crate::visibility::frame::{haversine, theta_of, wrap};
 use crate::visibility::LightPlane;
 
 /// A trapezium (or triangle): the part of an occluder between two half-planes through the
@@ -32,18 +32,6 @@ pub struct Piece {
     pub theta: [f64; 2],
     /// Index of the source triangle.
     pub tri: u32,
-}
-
-/// Wraps an angle difference into (-pi, pi].
-#[inline]
-fn wrap(d: f64) -> f64 {
-    if d > PI {
-        d - TAU
-    } else if d <= -PI {
-        d + TAU
-    } else {
-        d
-    }
 }
 
 /// Pushes a piece with unwrapped theta range [lo, hi], split at theta = 0 / 2 pi.

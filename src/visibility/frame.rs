@@ -27,6 +27,19 @@ use std::f64::consts::TAU;
 
 use crate::light::LinearLight;
 
+/// An angle difference wrapped into (-pi, pi] (one turn at most either way, as the
+/// difference of two thetas in [0, 2 pi] is).
+#[inline]
+pub fn wrap(d: f64) -> f64 {
+    if d > std::f64::consts::PI {
+        d - TAU
+    } else if d <= -std::f64::consts::PI {
+        d + TAU
+    } else {
+        d
+    }
+}
+
 /// World <-> light frame.
 #[derive(Clone, Copy, Debug)]
 pub struct LightFrame {
