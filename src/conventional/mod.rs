@@ -32,11 +32,11 @@ use std::cell::RefCell;
 
 use glam::DVec3;
 
-use crate::light::LinearLight;
-use crate::visibility::axis::{drop_edge_on, visible_on_axis};
+use crate::visibility::axis::visible_on_axis;
 use crate::visibility::brute::clip_triangles;
-use crate::visibility::frame::{to_light_parameter, LightFrame};
-use crate::visibility::{BuildStats, LightPlane, Occluders, QueryCounters, VisibleSet};
+pub(crate) use crate::visibility::brute::FrameTriangles;
+use crate::visibility::frame::to_light_parameter;
+use crate::visibility::{BuildStats, LightPlane, QueryCounters, VisibleSet};
 
 use crate::limits::{MAX_GRID, MAX_SECTORS_OR_BANDS as MAX_SECTORS};
 
@@ -62,32 +62,8 @@ pub(crate) fn check_grid(g: u32) -> Result<u32, ResolutionError> {
     crate::limits::count(g, MAX_GRID).map_err(|_| ResolutionError::Grid(g))
 }
 
-/// The occluders of one light as every conventional method sees them: frame triangles
-/// (edge-on ones dropped, as in `Brute`), and the heights where the axis meets the rest.
-#[derive(Debug)]
-pub(crate) struct FrameTriangles {
-    pub frame: LightFrame,
-    pub tris: Vec<[DVec3; 3]>,
-    pub axis_hits: Vec<f64>,
-    /// Triangles offered before dropping.
-    pub offered: usize,
-    pub edge_on: usize,
-}
-
+/// The conventional methods' uses of the frame triangles they share with `Brute`.
 impl FrameTriangles {
-    pub fn new(light: &LinearLight, occ: &Occluders) -> FrameTriangles {
-        let frame = LightFrame::new(light);
-        let (all, _, _) = occ.in_frame(&frame, light, None);
-        let (tris, axis_hits, edge_on) = drop_edge_on(all);
-        FrameTriangles {
-            frame,
-            tris,
-            axis_hits,
-            offered: occ.len(),
-            edge_on,
-        }
-    }
-
     pub fn bytes(&self) -> usize {
         self.tris.len() * std::mem::size_of::<[DVec3; 3]>() + self.axis_hits.len() * 8
     }

@@ -13,44 +13,63 @@ use super::light_plane::LightPlane;
 use super::occluders::Occluders;
 use crate::light::LinearLight;
 
+/// The occluders of one light as the brute-force reference and every conventional method
+/// see them: frame triangles (edge-on ones dropped: they cast no shadow by the convention
+/// of `axis`), and the heights where the axis meets the rest.
+#[derive(Debug)]
+pub(crate) struct FrameTriangles {
+    pub frame: LightFrame,
+    pub tris: Vec<[DVec3; 3]>,
+    pub axis_hits: Vec<f64>,
+    /// Triangles offered before dropping.
+    pub offered: usize,
+    pub edge_on: usize,
+}
+
+impl FrameTriangles {
+    /// The triangles of `occ` in the frame of `light`.
+    pub fn new(light: &LinearLight, occ: &Occluders) -> FrameTriangles {
+        let frame = LightFrame::new(light);
+        let (all, _, _) = occ.in_frame(&frame, light, None);
+        let (tris, axis_hits, edge_on) = drop_edge_on(all);
+        FrameTriangles {
+            frame,
+            tris,
+            axis_hits,
+            offered: occ.len(),
+            edge_on,
+        }
+    }
+}
+
 /// Every occluder of one light, in its frame.
 #[derive(Debug)]
-pub struct Brute {
-    frame: LightFrame,
-    tris: Vec<[DVec3; 3]>,
-    axis_hits: Vec<f64>,
-}
+pub struct Brute(FrameTriangles);
 
 impl Brute {
     /// Prepares the triangles of `occ` for `light` (edge-on ones dropped: they cast no
     /// shadow by the convention of `axis`).
     pub fn new(light: &LinearLight, occ: &Occluders) -> Brute {
-        let frame = LightFrame::new(light);
-        let (all, _, _) = occ.in_frame(&frame, light, None);
-        let (tris, axis_hits, _) = drop_edge_on(all);
-        Brute {
-            frame,
-            tris,
-            axis_hits,
-        }
+        Brute(FrameTriangles::new(light, occ))
     }
 
     /// Number of triangles it clips against (edge-on ones excluded).
     pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+        self.0.tris.len()
     }
 
     /// Visible intervals of the light parameter s in [0, 1] from world point `x` (see
     /// `VisibleSet::visible`). `tested` counts every triangle, `passed` those the light plane
     /// crosses.
     pub fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, c: &mut QueryCounters) {
-        let p = self.frame.to_frame(x);
+        let t = &self.0;
+        let p = t.frame.to_frame(x);
         c.receivers += 1;
         match LightPlane::of(p) {
-            None => visible_on_axis(p.z, self.axis_hits.iter().copied(), out),
+            None => visible_on_axis(p.z, t.axis_hits.iter().copied(), out),
             Some(lp) => {
-                c.tested += self.tris.len() as u64;
-                clip_triangles(&lp, self.tris.iter(), out, c);
+                c.tested += t.tris.len() as u64;
+                clip_triangles(&lp, t.tris.iter(), out, c);
             }
         }
         to_light_parameter(out);
