@@ -56,6 +56,7 @@ pub mod rob;
 pub mod scene;
 pub mod shadows;
 pub mod specular;
+pub mod stdio;
 pub mod visibility;
 
 pub use error::{Error, Result};

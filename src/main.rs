@@ -13,6 +13,7 @@ use penumbra::render::{self, Timings};
 use penumbra::scene::overrides::Overrides;
 use penumbra::scene::{self, Sampling, ShadowMode};
 use penumbra::shadows::{Method, Selection, SelectionOptions};
+use penumbra::stdio;
 
 #[derive(Parser)]
 #[command(
@@ -228,14 +229,14 @@ fn run_stability(a: StabilityArgs) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<_>>()?
     };
-    print!("{}", stability::table(&rows));
+    stdio::print(&stability::table(&rows))?;
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
         let path = dir.join("stability.csv");
         std::fs::write(&path, stability::csv(&rows))
             .with_context(|| format!("{}: cannot write the CSV", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        stdio::eprintln(&format!("wrote {}", path.display()));
     }
     let failed = rows.iter().filter(|r| !r.passed()).count();
     anyhow::ensure!(failed == 0, "{failed} case(s) failed");
@@ -454,8 +455,8 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         write_s: t.elapsed().as_secs_f64(),
         ..report.timings
     };
-    eprint!("{}", report.summary());
-    eprintln!("  wrote {}", a.output.display());
+    stdio::eprint(&report.summary());
+    stdio::eprintln(&format!("  wrote {}", a.output.display()));
     Ok(())
 }
 
@@ -481,7 +482,7 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
         method: Method::of_settings(&settings, c.method, opts),
         offset: a.offset,
     };
-    print!("{}", probe::csv(&probe::probe(&sc, &points, &opts)?));
+    stdio::print(&probe::csv(&probe::probe(&sc, &points, &opts)?))?;
     Ok(())
 }
 
@@ -524,8 +525,8 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     }
     report::write_report(&result, &a.out)
         .with_context(|| format!("cannot write the report into {}", a.out.display()))?;
-    eprint!("{}", report::summary(&result));
-    eprintln!("  wrote {}", a.out.join("report.html").display());
+    stdio::eprint(&report::summary(&result));
+    stdio::eprintln(&format!("  wrote {}", a.out.join("report.html").display()));
     Ok(())
 }
 
@@ -557,10 +558,10 @@ fn run_scaling(a: ScalingArgs) -> anyhow::Result<()> {
     let quiet = a.run.quiet;
     let r = penumbra::lab::report::scaling::scaling(&opts, &|t| {
         if !quiet {
-            eprintln!("  {t} triangles...")
+            stdio::eprintln(&format!("  {t} triangles..."))
         }
     })?;
-    print!("{}", penumbra::lab::report::scaling::scaling_table(&r));
+    stdio::print(&penumbra::lab::report::scaling::scaling_table(&r))?;
     Ok(())
 }
 
@@ -600,19 +601,21 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<bool> {
     };
     let report = stats::run(&sc, &opts)?;
     if a.csv {
-        eprintln!("# {}", report.header());
-        print!("{}", report.csv());
+        stdio::eprintln(&format!("# {}", report.header()));
+        stdio::print(&report.csv())?;
     } else {
-        print!("{}", report.table());
+        stdio::print(&report.table())?;
     }
     if !report.all_agree() {
-        eprintln!("error: some method's irradiance differs from the buffer's (see max_rel_diff)");
+        stdio::eprintln(
+            "error: some method's irradiance differs from the buffer's (see max_rel_diff)",
+        );
     }
     Ok(report.all_agree())
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    stdio::init_logger();
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Render(a) => run_render(a),
@@ -628,8 +631,10 @@ fn main() -> ExitCode {
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of stdout went away (`| head`): stop quietly, as a Unix tool does.
+        Err(e) if stdio::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            stdio::eprintln(&format!("error: {e:#}"));
             ExitCode::from(2)
         }
     }

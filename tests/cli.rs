@@ -356,3 +356,129 @@ fn shipped_scenes_load() {
     }
     assert!(n >= 2);
 }
+
+/// Runs penumbra with `args` and stdout piped, reads `lines` lines of it (none: the pipe is
+/// closed before the command writes anything) and closes the pipe, as `| head -N` does.
+/// Returns the exit status and stderr.
+fn with_stdout_closed(args: &[&str], lines: usize) -> (std::process::ExitStatus, String) {
+    use std::io::BufRead;
+    use std::process::Stdio;
+    let mut child = common::cli::bin()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let t_err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut err, &mut v).ok();
+        String::from_utf8_lossy(&v).into_owned()
+    });
+    {
+        let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+        for _ in 0..lines {
+            let mut l = String::new();
+            out.read_line(&mut l).unwrap();
+            assert!(!l.is_empty(), "{args:?}: stdout ended early");
+        }
+        // Dropped here: the reader is gone, further writes get EPIPE.
+    }
+    let t = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t.elapsed() > std::time::Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("{args:?}: still running after its stdout closed");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    (status, t_err.join().unwrap())
+}
+
+/// A command whose stdout closes stops quietly with exit 0 (`penumbra probe ... | head -1`):
+/// no "Broken pipe" panic, no backtrace, no error message.
+fn stops_quietly(args: &[&str], lines: usize) {
+    let (status, err) = with_stdout_closed(args, lines);
+    assert!(!err.contains("panicked"), "{args:?}:\n{err}");
+    assert!(!err.contains("error"), "{args:?}:\n{err}");
+    assert_eq!(status.code(), Some(0), "{args:?}: {status:?}\n{err}");
+}
+
+/// `probe | head -1`: far more CSV than a pipe holds, so the write meets the closed pipe.
+#[test]
+fn probe_into_a_closed_pipe_stops_quietly() {
+    let mut s = String::from("x,y,z,nx,ny,nz\n");
+    for i in 0..5000 {
+        let x = -1.5 + 3.0 * i as f64 / 4999.0;
+        s += &format!("{x},{},0,0,0,1\n", 0.3 * x);
+    }
+    let pts = common::temp_file("probe-pipe", "points.csv", &s);
+    let pts = pts.to_str().unwrap();
+    stops_quietly(
+        &[
+            "probe",
+            "scenes/teapot-grid.toml",
+            "--points",
+            pts,
+            "--shadows",
+            "none",
+        ],
+        1,
+    );
+}
+
+/// `stability | head`, `stats | head` and `scaling | head`: the pipe is closed before the
+/// table is printed.
+#[test]
+fn tables_into_a_closed_pipe_stop_quietly() {
+    stops_quietly(&["stability", "--cases", "1,2"], 0);
+    stops_quietly(
+        &[
+            "stats",
+            "scenes/teapot-grid.toml",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--repeat",
+            "1",
+            "--methods",
+            "rob",
+            "--resolutions",
+            "rob:90x10",
+        ],
+        0,
+    );
+    stops_quietly(
+        &[
+            "stats",
+            "scenes/teapot-grid.toml",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--repeat",
+            "1",
+            "--resolutions",
+            "rob:90x10",
+            "--csv",
+        ],
+        0,
+    );
+    stops_quietly(
+        &[
+            "scaling",
+            "--triangles",
+            "12",
+            "--width",
+            "16",
+            "--height",
+            "12",
+        ],
+        0,
+    );
+}

@@ -57,3 +57,84 @@ fn every_stage_reports_and_batching_changes_nothing() {
         assert_eq!(last.2 as usize, s.receivers.len() * s.scene.lights.len());
     }
 }
+
+/// Runs penumbra with `args`, its stderr a pipe closed at once (the progress bar, the
+/// warnings and the summary all meet EPIPE), within two minutes; returns the exit status.
+fn with_stderr_closed(args: &[&str]) -> std::process::ExitStatus {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let mut child = cli::bin()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    let t = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return st;
+        }
+        if t.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("{args:?}: still running after two minutes");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A render whose stderr (progress bar, warnings, summary) closes still writes its image and
+/// exits 0, like `penumbra render ... 2>&1 | head -1`; so does compare, whose table goes to
+/// stderr, with its report.
+#[test]
+fn a_closed_stderr_still_writes_the_image_and_the_report() {
+    let d = cli::out_dir("stderr-closed");
+    let img = d.join("out.png");
+    // A scene that warns (degenerate triangles skipped) as well as reporting progress.
+    let scene = d.join("warns.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 32\nheight = 24\n\
+         [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n\
+         [[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 0, 0], [0, 0, 0], [0, 0, 0]]]\n",
+    )
+    .unwrap();
+    for args in [
+        vec![
+            "render",
+            "scenes/teapot-grid.toml",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ],
+        vec!["render", cli::s(&scene)],
+    ] {
+        let _ = std::fs::remove_file(&img);
+        let mut args = args;
+        args.extend(["-o", cli::s(&img)]);
+        let st = with_stderr_closed(&args);
+        assert_eq!(st.code(), Some(0), "{args:?}: {st:?}");
+        assert!(img.exists(), "{args:?}: no image");
+    }
+    let report = d.join("compare");
+    let st = with_stderr_closed(&[
+        "compare",
+        "scenes/teapot-grid.toml",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--samples",
+        "1,4",
+        "--sampling",
+        "stratified",
+        "--repeat",
+        "1",
+        "--out",
+        cli::s(&report),
+    ]);
+    assert_eq!(st.code(), Some(0), "compare: {st:?}");
+    assert!(report.join("report.html").exists(), "compare: no report");
+}
