@@ -177,14 +177,31 @@ pub fn write_atomic(path: &Path, data: &[u8]) -> io::Result<()> {
     f.commit()
 }
 
-/// Makes SIGINT and SIGTERM remove the temporary files of the writes under way before the
-/// process dies of the signal (so the shell sees 130 or 143 as usual), and SIGXFSZ (a write
-/// past the file-size limit, `ulimit -f`) fail the write with EFBIG instead of killing the
-/// process, so that the write's error path removes the file and reports it (exit 2).
-/// Called once by the CLI before any work; the signals are watched by a thread of their own.
+/// The signals whose default action ends the process and that [`remove_temporaries_on_signals`]
+/// catches: hangup, interrupt, quit, termination, the alarms (real, virtual, profiling), the
+/// CPU-time limit (`ulimit -t`) and the two user signals. SIGKILL and SIGSTOP cannot be
+/// caught; SIGPIPE is ignored by every Rust program (a write to a closed pipe returns EPIPE
+/// instead, see `stdio`), so it never ends the process; SIGXFSZ is handled apart; the fault
+/// signals (SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT) come from a bug, not from outside.
+pub const FATAL_SIGNALS: [i32; 10] = {
+    use signal_hook::consts::*;
+    [
+        SIGHUP, SIGINT, SIGQUIT, SIGTERM, SIGALRM, SIGVTALRM, SIGPROF, SIGXCPU, SIGUSR1, SIGUSR2,
+    ]
+};
+
+/// Makes each of the [`FATAL_SIGNALS`] (SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGALRM, SIGXCPU,
+/// ...) remove the temporary files of the writes under way before the process dies of the
+/// signal as it would have (so the shell sees 128 + the signal's number as usual: 130 for
+/// SIGINT, 143 for SIGTERM, 129 for SIGHUP), and SIGXFSZ (a write past the file-size limit,
+/// `ulimit -f`) fail the write with EFBIG instead of killing the process, so that the
+/// write's error path removes the file and reports it (exit 2). Called once by the CLI
+/// before any work; the signals are watched by a thread of their own.
 pub fn remove_temporaries_on_signals() -> io::Result<()> {
-    use signal_hook::consts::{SIGINT, SIGTERM, SIGXFSZ};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGXFSZ])?;
+    use signal_hook::consts::SIGXFSZ;
+    let mut watched = FATAL_SIGNALS.to_vec();
+    watched.push(SIGXFSZ);
+    let mut signals = signal_hook::iterator::Signals::new(watched)?;
     std::thread::Builder::new()
         .name("signals".into())
         .spawn(move || {

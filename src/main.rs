@@ -234,7 +234,7 @@ fn run_stability(a: StabilityArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
         let path = dir.join("stability.csv");
-        std::fs::write(&path, stability::csv(&rows))
+        penumbra::files::write_atomic(&path, stability::csv(&rows).as_bytes())
             .with_context(|| format!("{}: cannot write the CSV", path.display()))?;
         stdio::eprintln(&format!("wrote {}", path.display()));
     }
@@ -399,9 +399,6 @@ const MAX_EXPOSURE: f64 = 64.0;
 
 fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.run.threads)?;
-    // SIGINT, SIGTERM or SIGXFSZ during the write leave no temporary file behind.
-    penumbra::files::remove_temporaries_on_signals()
-        .map_err(|e| anyhow::anyhow!("cannot watch for signals: {e}"))?;
     // The output's format and folder are checked before any work, not after the render.
     render::output::check_path(&a.output)?;
     let t = Instant::now();
@@ -617,6 +614,12 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<bool> {
 fn main() -> ExitCode {
     stdio::init_logger();
     let cli = Cli::parse();
+    // A signal that ends the process (SIGINT, SIGTERM, SIGHUP, ...) during a write leaves no
+    // temporary file behind, whichever command writes (an image, a report, a CSV).
+    if let Err(e) = penumbra::files::remove_temporaries_on_signals() {
+        stdio::eprintln(&format!("error: cannot watch for signals: {e}"));
+        return ExitCode::from(2);
+    }
     let r = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),

@@ -245,10 +245,12 @@ fn a_write_past_the_file_size_limit_leaves_no_temporary_file() {
     }
 }
 
-/// SIGTERM while the image is being written removes the temporary file; the process dies of
-/// the signal (the shell's 143) and the old image is as it was (item 8).
-#[test]
-fn sigterm_during_the_write_leaves_no_temporary_file() {
+/// A signal `sig` (number `num`) sent while the image is being written removes the
+/// temporary file; the process dies of the signal (the shell's 128 + num) and the old image is
+/// as it was. SIGPIPE (`num` 13), which the process ignores, lets the write finish: the new
+/// image replaces the old one and exit is 0. The render runs under `ulimit -c 0` so that
+/// SIGQUIT leaves no core file.
+fn signal_during_the_write(sig: &str, num: i32) {
     use std::os::unix::process::ExitStatusExt;
     let d = tempfile::tempdir().unwrap();
     let old = d.path().join("big.exr");
@@ -257,15 +259,21 @@ fn sigterm_during_the_write_leaves_no_temporary_file() {
     // sees its temporary file with data in it. A machine so fast that it does not gets
     // three tries before the test fails.
     for _ in 0..3 {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_penumbra"))
-            .args(["render", s(&scene), "-o", s(&old), "-q"])
-            .args(["--width", "2048", "--height", "1024"])
+        let cmd = format!(
+            "ulimit -c 0; exec '{}' render '{}' -o '{}' -q --width 2048 --height 1024",
+            env!("CARGO_BIN_EXE_penumbra"),
+            s(&scene),
+            s(&old)
+        );
+        let mut child = Command::new("bash")
+            .args(["-c", &cmd])
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        // The temporary file: `.big.exr.penumbra-PID.RANDOM.tmp`.
+        // The temporary file: `.big.exr.penumbra-PID.RANDOM.tmp` (bash execs penumbra, so
+        // the PID is the child's).
         let prefix = format!(".big.exr.penumbra-{}.", child.id());
         let writing = || {
             std::fs::read_dir(d.path()).unwrap().any(|e| {
@@ -282,11 +290,11 @@ fn sigterm_during_the_write_leaves_no_temporary_file() {
             assert!(t.elapsed() < Duration::from_secs(60), "render hangs");
             if writing() {
                 let ok = Command::new("kill")
-                    .args(["-TERM", &child.id().to_string()])
+                    .args(["-s", sig, &child.id().to_string()])
                     .status()
                     .unwrap()
                     .success();
-                assert!(ok, "kill -TERM");
+                assert!(ok, "kill -s {sig}");
                 sent = true;
                 break;
             }
@@ -300,17 +308,53 @@ fn sigterm_during_the_write_leaves_no_temporary_file() {
             continue;
         }
         let status = out.status;
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(leftovers(d.path()), Vec::<String>::new(), "SIG{sig}");
+        if num == 13 {
+            assert_eq!(status.code(), Some(0), "SIGPIPE: {status:?} {err}");
+            assert!(
+                std::fs::read(&old).unwrap() != before,
+                "big.exr not written"
+            );
+            return;
+        }
         assert!(
-            status.signal() == Some(15) || status.code() == Some(143),
-            "expected death by SIGTERM: {status:?} {}",
-            String::from_utf8_lossy(&out.stderr)
+            status.signal() == Some(num) || status.code() == Some(128 + num),
+            "expected death by SIG{sig}: {status:?} {err}"
         );
-        assert_eq!(leftovers(d.path()), Vec::<String>::new());
         assert!(
             std::fs::read(&old).unwrap() == before,
-            "big.exr was changed"
+            "SIG{sig}: big.exr was changed"
         );
         return;
     }
     panic!("three renders finished before their write was seen");
+}
+
+/// SIGTERM while the image is being written removes the temporary file; the process dies of
+/// the signal (the shell's 143) and the old image is as it was (item 8).
+#[test]
+fn sigterm_during_the_write_leaves_no_temporary_file() {
+    signal_during_the_write("TERM", 15);
+}
+
+/// Every other signal whose default action ends the process (hangup, interrupt, quit, the
+/// alarms, the CPU-time limit, the user signals) removes the temporary file as SIGTERM
+/// does; SIGPIPE is ignored and the image is written.
+#[test]
+fn every_fatal_signal_during_the_write_leaves_no_temporary_file() {
+    for (sig, num) in [
+        ("HUP", 1),
+        ("INT", 2),
+        ("QUIT", 3),
+        ("USR1", 10),
+        ("USR2", 12),
+        ("ALRM", 14),
+        ("XCPU", 24),
+        ("VTALRM", 26),
+        ("PROF", 27),
+        ("PIPE", 13),
+    ] {
+        signal_during_the_write(sig, num);
+    }
 }
