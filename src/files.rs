@@ -95,10 +95,46 @@ fn writing() -> MutexGuard<'static, Vec<PathBuf>> {
     WRITING.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// Checks that the file at `path`, if there is one, may be replaced: an existing regular file
+/// must be writable, as `cp` requires. Refused (`PermissionDenied`): a file with no write
+/// bit in its mode ([`std::fs::Permissions::readonly`], mode 444 and the like), even for root,
+/// who could write it (a file made read-only is taken as one its owner wants kept); and a
+/// file the user may not open for writing (someone else's file in a folder the user may
+/// write in, which the rename would otherwise replace). A missing file, or anything but a
+/// regular file, is left to the write itself.
+pub fn check_replaceable(path: &Path) -> io::Result<()> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !meta.is_file() {
+        return Ok(());
+    }
+    if meta.permissions().readonly() {
+        use std::os::unix::fs::PermissionsExt;
+        return Err(io::Error::new(
+            io::ErrorKind::PermissionDenied,
+            format!(
+                "the file is read-only (mode {:o}) and is not replaced",
+                meta.permissions().mode() & 0o7777
+            ),
+        ));
+    }
+    // Opening for writing (without truncating) changes nothing but asks the permission.
+    match std::fs::OpenOptions::new().write(true).open(path) {
+        Err(e) if e.kind() == io::ErrorKind::PermissionDenied => Err(io::Error::new(
+            io::ErrorKind::PermissionDenied,
+            format!("the file is read-only for this user ({e}) and is not replaced"),
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// A file being written in place of `path`: a temporary file beside it (hidden, named
 /// `.NAME.penumbra-PID.RANDOM.tmp`, so that one left behind by SIGKILL is recognisable as
 /// ours), renamed over `path` by [`AtomicFile::commit`] and removed if dropped before. Until
-/// the commit, any old file at `path` is untouched.
+/// the commit, any old file at `path` is untouched. An old file that may not be replaced
+/// ([`check_replaceable`]: read-only) is refused at [`AtomicFile::create`]; one that may is
+/// replaced by a file of the same mode.
 pub struct AtomicFile {
     /// None once committed or discarded.
     tmp: Option<tempfile::NamedTempFile>,
@@ -107,8 +143,15 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Creates the temporary file for `path` in its folder (the current folder when `path`
-    /// has none). Errors: the folder does not exist or no file can be created in it.
+    /// has none), with the mode of the file at `path` if there is one. Errors: the file at
+    /// `path` is read-only ([`check_replaceable`]), the folder does not exist or no file can
+    /// be created in it.
     pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        check_replaceable(path)?;
+        let old_mode = std::fs::metadata(path)
+            .ok()
+            .filter(std::fs::Metadata::is_file)
+            .map(|m| m.permissions());
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -119,7 +162,8 @@ impl AtomicFile {
             _ => Path::new("."),
         };
         // tempfile's default mode is 0600; the file becomes the user's output, so it gets
-        // the mode any created file gets (0666 less the umask), as `File::create` gives.
+        // the mode any created file gets (0666 less the umask), as `File::create` gives, or
+        // the mode of the file it replaces (set below, past the umask), as `cp` keeps it.
         let mode = <std::fs::Permissions as std::os::unix::fs::PermissionsExt>::from_mode(0o666);
         let mut registry = writing();
         let tmp = tempfile::Builder::new()
@@ -128,6 +172,16 @@ impl AtomicFile {
             .permissions(mode)
             .tempfile_in(dir)?;
         registry.push(tmp.path().to_path_buf());
+        if let Some(mode) = old_mode {
+            // Dropped on failure, the temporary file is removed (under the lock).
+            let mut f = AtomicFile {
+                tmp: Some(tmp),
+                path: path.to_path_buf(),
+            };
+            drop(registry);
+            f.file().set_permissions(mode)?;
+            return Ok(f);
+        }
         Ok(AtomicFile {
             tmp: Some(tmp),
             path: path.to_path_buf(),
@@ -312,5 +366,29 @@ mod tests {
         // No folder, no file.
         let e = write_atomic(&dir.path().join("no/such/file"), b"").unwrap_err();
         assert_eq!(e.kind(), io::ErrorKind::NotFound, "{e}");
+    }
+
+    #[test]
+    fn a_replaced_file_keeps_its_mode_and_a_read_only_one_is_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("report.html");
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o7777;
+        std::fs::write(&p, "old").unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write_atomic(&p, b"new").unwrap();
+        assert_eq!(
+            (std::fs::read(&p).unwrap(), mode(&p)),
+            (b"new".to_vec(), 0o600)
+        );
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let e = write_atomic(&p, b"newer").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::PermissionDenied, "{e}");
+        assert!(e.to_string().contains("read-only (mode 444)"), "{e}");
+        assert_eq!(
+            (std::fs::read(&p).unwrap(), mode(&p)),
+            (b"new".to_vec(), 0o444)
+        );
+        assert_eq!(names(dir.path()), ["report.html"]);
     }
 }

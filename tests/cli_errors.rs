@@ -214,3 +214,59 @@ fn bad_cli_values() {
     fails(&["stability", "--cases", "99"], &["--cases 99", "expected"]);
     assert!(!Path::new(o).exists());
 }
+
+fn mode(p: &Path) -> u32 {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).unwrap().permissions().mode() & 0o7777
+}
+
+fn set_mode(p: &Path, m: u32) {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(p, std::fs::Permissions::from_mode(m)).unwrap();
+}
+
+/// A read-only output (no write bit, mode 444) is refused before any work, as `cp` refuses
+/// it, even when the user is root (who could write it): exit 2 naming the file, the file and
+/// its mode as they were, no temporary file.
+#[test]
+fn a_read_only_output_is_refused() {
+    let d = dir("readonly");
+    let p = scene_with(&d, "generator = \"plane\"");
+    for name in ["o.png", "o.exr"] {
+        let o = d.join(name);
+        std::fs::write(&o, b"previous image").unwrap();
+        set_mode(&o, 0o444);
+        fails(
+            &["render", s(&p), "-q", "-o", s(&o)],
+            &[name, "read-only", "expected a writable file or a new name"],
+        );
+        assert_eq!(std::fs::read(&o).unwrap(), b"previous image");
+        assert_eq!(mode(&o), 0o444);
+    }
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(names.is_empty(), "{names:?}");
+}
+
+/// A writable output that is replaced keeps its mode (600 stays 600, 664 stays 664), as an
+/// overwrite by `cp` keeps it; a new one gets 0666 less the umask.
+#[test]
+fn a_replaced_output_keeps_its_mode() {
+    let d = dir("keepmode");
+    let p = scene_with(&d, "generator = \"plane\"");
+    for m in [0o600, 0o664, 0o640] {
+        let o = d.join("o.png");
+        std::fs::write(&o, b"previous image").unwrap();
+        set_mode(&o, m);
+        let out = Command::new(env!("CARGO_BIN_EXE_penumbra"))
+            .args(["render", s(&p), "-q", "-o", s(&o)])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        assert_ne!(std::fs::read(&o).unwrap(), b"previous image");
+        assert_eq!(mode(&o), m, "mode {m:o} not kept");
+    }
+}

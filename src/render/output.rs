@@ -31,6 +31,19 @@ pub enum OutputError {
         /// The I/O error (in the message, so not also a `source` that would print it twice).
         error: std::io::Error,
     },
+    /// The file at the path exists and is read-only: it is not replaced, as `cp` would not
+    /// replace it (`files::check_replaceable`).
+    #[error(
+        "{}: cannot replace the image ({error}): expected a writable file or a new name \
+         (`chmod u+w` it to let penumbra replace it)",
+        .path.display()
+    )]
+    ReadOnly {
+        /// Output path.
+        path: PathBuf,
+        /// The I/O error (in the message, so not also a `source`).
+        error: std::io::Error,
+    },
     /// Some pixels are not finite (NaN or infinite) after the exposure: written, they would
     /// be inf or NaN in an EXR, or white or black in a PNG, without a word.
     #[error(
@@ -105,9 +118,13 @@ fn folder_of(path: &Path) -> PathBuf {
 
 /// Checks, before any work, that an image can be written to `path`: a known format and an
 /// existing folder in which a file can be created (the temporary file is created and
-/// removed again).
+/// removed again), and no read-only file at `path` ([`OutputError::ReadOnly`]).
 pub fn check_path(path: &Path) -> Result<(), OutputError> {
     format_of(path)?;
+    crate::files::check_replaceable(path).map_err(|error| OutputError::ReadOnly {
+        path: path.to_path_buf(),
+        error,
+    })?;
     let io = |error| OutputError::Io {
         path: path.to_path_buf(),
         error,
@@ -180,7 +197,9 @@ impl Frame {
     }
 
     /// Writes the frame to `path` (.png: 8-bit sRGB with `exposure` stops; .exr: linear
-    /// 32-bit float, exposure applied too).
+    /// 32-bit float, exposure applied too), through a temporary file renamed over it. An
+    /// existing file at `path` is replaced with its mode kept, unless it is read-only
+    /// ([`OutputError::ReadOnly`]).
     pub fn write(&self, path: &Path, exposure: f64) -> Result<(), OutputError> {
         let fmt = format_of(path)?;
         let dir = folder_of(path);
@@ -205,6 +224,10 @@ impl Frame {
                 format!("folder {} does not exist", dir.display()),
             )));
         }
+        crate::files::check_replaceable(path).map_err(|error| OutputError::ReadOnly {
+            path: path.to_path_buf(),
+            error,
+        })?;
         let mut tmp = AtomicFile::create(path).map_err(io)?;
         let result = self.encode(tmp.file(), fmt, exposure);
         if let Err(e) = result {
