@@ -147,7 +147,8 @@ struct ShadowArgs {
 
 #[derive(Args)]
 struct ScalingArgs {
-    /// Triangle counts, comma-separated (each rounded to a blocks scene of 12 n^2).
+    /// Triangle counts, comma-separated, each from 12 to 20000000 (rounded to a blocks scene
+    /// of 12 n^2 triangles; 20000000 gives 19969200).
     #[arg(long, value_delimiter = ',', default_values_t = [10_000usize, 100_000, 1_000_000])]
     triangles: Vec<usize>,
     /// Image width.
@@ -530,10 +531,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
 fn run_scaling(a: ScalingArgs) -> anyhow::Result<()> {
     threads(a.run.threads)?;
     for &t in &a.triangles {
-        anyhow::ensure!(
-            (12..=20_000_000).contains(&t),
-            "--triangles {t}: expected counts from 12 to 20000000"
-        );
+        penumbra::lab::report::scaling::check_triangles(t)?;
     }
     let o = Overrides {
         width: Some(a.width),

@@ -289,3 +289,34 @@ fn far_meshes_name_the_real_cause() {
         &["degenerate"],
     );
 }
+
+/// `scaling --triangles` takes its whole advertised range, 12 to 20 000 000: every count
+/// sizes a blocks scene within the generator's limit (20 000 000 used to round up to
+/// 20 000 172 and fail in the generator), checked on the sizing alone, without building
+/// 20 million triangles; outside the range the CLI names it.
+#[test]
+fn scaling_takes_its_advertised_range() {
+    use penumbra::lab::report::scaling::{blocks_triangles, check_triangles, MAX_TRIANGLES};
+    assert_eq!(MAX_TRIANGLES, 20_000_000);
+    let limit = penumbra::scene::generators::MAX_TRIANGLES as usize;
+    for t in [12, 13, 10_000, 1_000_000, 19_999_999, 20_000_000]
+        .into_iter()
+        .chain((0..1000).map(|i| 19_900_000 + 100 * i))
+    {
+        let made = check_triangles(t).unwrap_or_else(|e| panic!("{t}: {e}"));
+        assert_eq!(made, blocks_triangles(t));
+        assert!(made <= limit, "--triangles {t} makes {made} triangles");
+    }
+    // Counts that already were exact stay as they were.
+    assert_eq!(blocks_triangles(12), 12);
+    assert_eq!(blocks_triangles(1_080_000), 1_080_000);
+    for t in ["11", "20000001"] {
+        fails(
+            &["scaling", "--triangles", t],
+            &[
+                &format!("--triangles {t}"),
+                "expected counts from 12 to 20000000",
+            ],
+        );
+    }
+}

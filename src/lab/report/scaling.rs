@@ -16,7 +16,8 @@ use crate::shadows::{Method, Selection, SelectionOptions};
 /// What to measure.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScalingOptions {
-    /// Target triangle counts (the blocks generator makes 12 n^2, n rounded).
+    /// Target triangle counts, each from [`MIN_TRIANGLES`] to [`MAX_TRIANGLES`] (the blocks
+    /// generator makes [`blocks_triangles`] of them: 12 n^2, n rounded).
     pub triangles: Vec<usize>,
     /// Image size.
     pub width: u32,
@@ -74,10 +75,52 @@ pub struct ScalingResult {
     pub threads: usize,
 }
 
-/// The blocks scene with about `triangles` triangles: n x n closed columns (with gaps,
-/// so that each stays a separate closed box) under one tube light, on a 3 x 3 footprint.
+/// Fewest triangles a scaling scene is asked for: one block, 12 triangles.
+pub const MIN_TRIANGLES: usize = 12;
+/// Most triangles a scaling scene is asked for: the generators' limit per mesh
+/// ([`generators::MAX_TRIANGLES`], 20 000 000).
+pub const MAX_TRIANGLES: usize = generators::MAX_TRIANGLES as usize;
+
+/// The side n of the blocks scene for about `triangles` triangles (12 n^2 of them): the
+/// nearest whole n, at least 1 and at most the largest n whose 12 n^2 triangles are within
+/// [`MAX_TRIANGLES`] (1290: 19 969 200 triangles), so that every count up to
+/// [`MAX_TRIANGLES`] makes a scene the generator accepts (20 000 000 would round to 1291,
+/// 20 000 172 triangles).
+pub fn blocks_side(triangles: usize) -> u32 {
+    let fits = |n: u64| 12 * n * n <= MAX_TRIANGLES as u64;
+    let mut max = (MAX_TRIANGLES as f64 / 12.0).sqrt() as u64;
+    while fits(max + 1) {
+        max += 1;
+    }
+    while !fits(max) {
+        max -= 1;
+    }
+    ((triangles as f64 / 12.0).sqrt().round() as u64).clamp(1, max) as u32
+}
+
+/// The triangles of the blocks scene [`blocks_scene`] makes for `triangles`: 12 n^2 with n
+/// from [`blocks_side`].
+pub fn blocks_triangles(triangles: usize) -> usize {
+    12 * (blocks_side(triangles) as usize).pow(2)
+}
+
+/// Checks a requested triangle count: from [`MIN_TRIANGLES`] to [`MAX_TRIANGLES`], the range
+/// `penumbra scaling --triangles` advertises. Returns the scene's own count,
+/// [`blocks_triangles`], which is within the generator's limit for every count in the range.
+pub fn check_triangles(triangles: usize) -> Result<usize, ReportError> {
+    if !(MIN_TRIANGLES..=MAX_TRIANGLES).contains(&triangles) {
+        return Err(ReportError::Options(format!(
+            "--triangles {triangles}: expected counts from {MIN_TRIANGLES} to {MAX_TRIANGLES}"
+        )));
+    }
+    Ok(blocks_triangles(triangles))
+}
+
+/// The blocks scene with about `triangles` triangles ([`blocks_triangles`]: 12 n^2): n x n
+/// closed columns (with gaps, so that each stays a separate closed box) under one tube
+/// light, on a 3 x 3 footprint.
 pub fn blocks_scene(triangles: usize, width: u32, height: u32) -> Result<Scene, ReportError> {
-    let n = ((triangles as f64 / 12.0).sqrt().round() as i64).max(1);
+    let n = i64::from(blocks_side(triangles));
     let cell = 3.0 / n as f64;
     let mut params = toml::Table::new();
     params.insert("n".into(), toml::Value::Integer(n));
@@ -121,6 +164,9 @@ pub fn scaling(
     let mut rows = Vec::new();
     let mut sizes = opts.triangles.clone();
     sizes.sort_unstable();
+    for &t in &sizes {
+        check_triangles(t)?;
+    }
     for &t in &sizes {
         progress(t);
         let scene = blocks_scene(t, opts.width, opts.height)?;
