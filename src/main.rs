@@ -509,7 +509,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         let Ok(mut b) = bar_now.lock() else { return };
         if b.0 != stage {
             b.1.finish_and_clear();
-            let nb = bar(quiet, "{msg:>14} [{bar:40}] {pos}/{len}");
+            let nb = bar(quiet, report::PROGRESS_TEMPLATE);
             nb.set_length(total);
             nb.set_message(stage.to_string());
             *b = (stage.to_string(), nb);

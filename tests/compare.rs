@@ -377,3 +377,28 @@ fn light_without_occluder_skips_its_buffer_and_penumbra_metrics() {
         assert_eq!(line.split(',').nth(k), Some(""), "{line}");
     }
 }
+
+/// The first run in the process pays a warm-up (allocator, caches) that made N = 1 look
+/// slower than N = 2: one untimed warm-up round (the analytic pass and the first sampled
+/// configuration, discarded) runs before the timed rounds, reported as its own stage.
+#[test]
+fn an_untimed_warm_up_precedes_the_timed_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = load(dir.path(), true);
+    let o = opts(Reference::Analytic, &[1, 2], &[Sampling::Stratified]);
+    let seen = std::sync::Mutex::new(Vec::<(String, u64, u64)>::new());
+    report::compare(&sc, &o, &|stage, done, total| {
+        seen.lock().unwrap().push((stage.to_string(), done, total));
+    })
+    .unwrap();
+    let seen = seen.into_inner().unwrap();
+    let first = |name: &str| seen.iter().position(|(s, _, _)| s == name);
+    let (warm, timed) = (first("warm-up"), first("timed runs"));
+    assert!(
+        warm.is_some() && timed.is_some() && warm < timed,
+        "{seen:?}"
+    );
+    // The warm-up runs two passes; the timed stage still counts only the timed runs.
+    assert!(seen.contains(&("warm-up".to_string(), 2, 2)), "{seen:?}");
+    assert!(seen.contains(&("timed runs".to_string(), 3, 3)), "{seen:?}");
+}

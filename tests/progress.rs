@@ -138,3 +138,65 @@ fn a_closed_stderr_still_writes_the_image_and_the_report() {
     assert_eq!(st.code(), Some(0), "compare: {st:?}");
     assert!(report.join("report.html").exists(), "compare: no report");
 }
+
+/// A terminal that keeps what is written to it, for a progress bar to draw on.
+#[derive(Debug, Default, Clone)]
+struct Screen(std::sync::Arc<Mutex<String>>);
+
+impl indicatif::TermLike for Screen {
+    fn width(&self) -> u16 {
+        120
+    }
+    fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn write_line(&self, s: &str) -> std::io::Result<()> {
+        self.write_str(&format!("{s}\n"))
+    }
+    fn write_str(&self, s: &str) -> std::io::Result<()> {
+        self.0.lock().unwrap().push_str(s);
+        Ok(())
+    }
+    fn clear_line(&self) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn flush(&self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// compare's bar over its many timed runs shows the time elapsed and an estimate of the
+/// time left, not only "timed runs k/102".
+#[test]
+fn the_compare_bar_shows_elapsed_time_and_an_estimate() {
+    let screen = Screen::default();
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(102),
+        indicatif::ProgressDrawTarget::term_like(Box::new(screen.clone())),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(penumbra::lab::report::PROGRESS_TEMPLATE).unwrap(),
+    );
+    bar.set_message("timed runs");
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    bar.set_position(51);
+    bar.tick();
+    let shown = screen.0.lock().unwrap().clone();
+    // The last drawing of the bar (drawn over the previous ones, without a newline).
+    let last = shown.rsplit("timed runs").next().unwrap_or("");
+    assert!(last.contains("51/102"), "{shown:?}");
+    assert!(
+        last.contains("00:00:00 elapsed"),
+        "no elapsed time: {last:?}"
+    );
+    assert!(last.contains("ETA "), "no estimate: {last:?}");
+}

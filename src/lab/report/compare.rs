@@ -3,7 +3,8 @@
 //! reference image.
 //!
 //! Phases and how they are timed: `render::timing`, the harness `stats` uses too (each
-//! the median of `repeat` runs in this process, on the same thread pool). Primary
+//! the median of `repeat` runs in this process, on the same thread pool, after one untimed
+//! warm-up round of the analytic pass and the first sampled configuration). Primary
 //! visibility is shared and not counted.
 //!
 //! Errors are computed on the final linear-radiance images, per colour channel: RMSE and
@@ -207,8 +208,9 @@ pub type Progress<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
 
 /// Renders `scene` once with analytic shadows and once per sample count and strategy with
 /// sampled shadows, all over one shared primary pass, and measures each run's phase times
-/// (medians of `opts.repeat`) and its error against the reference. `progress` is told of
-/// each stage's advance.
+/// (medians of `opts.repeat`, after an untimed warm-up round) and its error against the
+/// reference. `progress` is told of each stage's advance: "primary rays", "warm-up",
+/// "timed runs" and, for a sampled reference, "reference".
 pub fn compare(
     scene: &Scene,
     opts: &CompareOptions,
@@ -253,6 +255,19 @@ pub fn compare(
         .iter()
         .flat_map(|&st| opts.samples.iter().map(move |&n| (st, n)))
         .collect();
+    // One untimed warm-up round first: the analytic pass and the first sampled
+    // configuration, their results discarded. The first runs in the process pay for the
+    // allocator's first large blocks (and glibc's mmap threshold that grows once they are
+    // freed), cold caches and page faults, which made the first sampled run (N = 1) slower
+    // than the second (N = 2) in every plot.
+    let warm = 1 + configs.len().min(1) as u64;
+    progress("warm-up", 0, warm);
+    timed_run(&shared, &analytic)?;
+    progress("warm-up", 1, warm);
+    if let Some(&(sampling, samples)) = configs.first() {
+        timed_run(&shared, &Method::Sampled { samples, sampling })?;
+        progress("warm-up", 2, warm);
+    }
     let total = opts.repeat as u64 * (1 + configs.len() as u64);
     let mut done = 0;
     let mut a_reps = Vec::new();

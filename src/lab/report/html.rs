@@ -61,7 +61,7 @@ pub fn page(r: &CompareResult) -> String {
         e.triangles, e.lights, e.width, e.height, e.spp, e.receivers, e.primary_s
     );
     h += &format!(
-        "<li>Times are medians of {} run(s) of each configuration, measured in the same process with the same {} threads.</li>\n",
+        "<li>Times are medians of {} run(s) of each configuration, measured in the same process with the same {} threads, after one untimed warm-up run of the analytic pass and of the first sampled configuration.</li>\n",
         e.repeat, e.threads
     );
     h += &format!(
