@@ -15,20 +15,34 @@
 //! `shadows::analytic`, or Embree shadow rays), and Lambert and glossy shading give the
 //! [`Frame`]. [`render()`] runs it all; [`probe()`] asks the same pass at given points.
 //!
+//! The example below is the README's "As a library" program: it needs `penumbra` (with
+//! `default-features = false` when the lab is not wanted) and `toml = "0.8"` (the
+//! generators' parameters are TOML tables) in the user's `Cargo.toml`.
+//!
 //! ```
 //! use penumbra::{render, Method, SceneBuilder};
-//! let scene = SceneBuilder::new([3.0, -4.0, 3.0], [0.0, 0.0, 0.3], 48, 36)
-//!     .light([-1.0, 0.0, 2.0], [1.0, 0.0, 2.0], 3.0)
-//!     .generator("plane", toml::toml! { size = [6, 6] })
-//!     .generator("box", toml::toml! { min = [-0.4, -0.4, 0.0] max = [0.4, 0.4, 0.8] })
-//!     .build()?;
-//! // The scene's own shadow method (analytic unless its [render] says otherwise).
-//! let method = Method::of_scene(&scene);
-//! let (frame, report) = render(&scene, &method, 1, &|_| {})?;
-//! assert_eq!(frame.pixels.len(), 48 * 36);
-//! // The box shadows part of the floor: some receivers see only part of the light.
-//! assert!(report.shadows.counters.hid > 0);
-//! # Ok::<(), penumbra::Error>(())
+//!
+//! fn main() -> Result<(), penumbra::Error> {
+//!     // A floor and a box under one tube light, seen by a 48 x 36 camera.
+//!     let scene = SceneBuilder::new([3.0, -4.0, 3.0], [0.0, 0.0, 0.3], 48, 36)
+//!         .light([-1.0, 0.0, 2.0], [1.0, 0.0, 2.0], 3.0)
+//!         .generator("plane", toml::toml! { size = [6, 6] })
+//!         .generator("box", toml::toml! { min = [-0.4, -0.4, 0.0] max = [0.4, 0.4, 0.8] })
+//!         .build()?;
+//!     // The scene's own shadow method (analytic unless its [render] says otherwise).
+//!     let method = Method::of_scene(&scene);
+//!     let (frame, report) = render(&scene, &method, 1, &|_| {})?;
+//!     assert_eq!(frame.pixels.len(), 48 * 36);
+//!     // The box shadows part of the floor: some receivers see only part of the light.
+//!     assert!(report.shadows.counters.hid > 0);
+//!     // PNG (8-bit sRGB) or EXR (linear float), by the extension; exposure 0 stops.
+//!     let path = std::env::temp_dir().join("penumbra-example.png");
+//!     frame.write(&path, 0.0)?;
+//!     print!("{}", report.summary());
+//!     # assert!(path.exists());
+//!     # std::fs::remove_file(&path).ok();
+//!     Ok(())
+//! }
 //! ```
 //!
 //! The measurement lab (the stability cases, the seed's comparison `stats`, the compare

@@ -63,7 +63,7 @@ struct ImageArgs {
     #[command(flatten)]
     size: SizeArgs,
     /// Primary samples per pixel (a perfect square gives a regular subpixel grid).
-    /// Default: the scene's.
+    /// Default: the scene's [render] spp, else 1.
     #[arg(long)]
     spp: Option<u32>,
 }
@@ -135,10 +135,12 @@ struct ShadowArgs {
     /// Shadow method. Default: the scene's [render] shadows for render, analytic for probe.
     #[arg(long, value_enum)]
     shadows: Option<ShadowMode>,
-    /// Samples per light for sampled shadows (1 to 2^20). Default: the scene's.
+    /// Samples per light for sampled shadows (1 to 2^20). Default: the scene's [render]
+    /// samples, else 16.
     #[arg(long)]
     samples: Option<u32>,
-    /// Sample placement for sampled shadows.
+    /// Sample placement for sampled shadows. Default: the scene's [render] sampling, else
+    /// stratified.
     #[arg(long, value_enum)]
     sampling: Option<Sampling>,
     #[command(flatten)]

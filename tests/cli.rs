@@ -482,3 +482,99 @@ fn tables_into_a_closed_pipe_stop_quietly() {
         0,
     );
 }
+
+/// `--samples`, `--spp` and `--sampling` say in `--help` what they default to: the scene's
+/// `[render]` value, and the value a scene without one gets.
+#[test]
+fn help_shows_the_defaults_of_samples_spp_and_sampling() {
+    let d = penumbra::RenderSettings::default();
+    for cmd in ["render", "probe", "compare"] {
+        let o = bin().args([cmd, "--help"]).output().unwrap();
+        let help = String::from_utf8(o.stdout).unwrap();
+        let line = |flag: &str| {
+            help.lines()
+                .find(|l| l.trim_start().starts_with(flag))
+                .map(str::to_string)
+        };
+        let mut wanted = vec![("--spp", format!("else {}", d.spp))];
+        if cmd != "compare" {
+            wanted.push(("--samples", format!("else {}", d.samples)));
+            let sampling = format!("{:?}", d.sampling).to_lowercase();
+            wanted.push(("--sampling", format!("else {sampling}")));
+        }
+        for (flag, needle) in wanted {
+            let Some(l) = line(flag) else {
+                assert!(
+                    cmd == "probe" && flag == "--spp",
+                    "{cmd} --help lacks {flag}"
+                );
+                continue;
+            };
+            assert!(
+                l.contains("the scene's") && l.contains(&needle),
+                "{cmd} {flag}: expected `{needle}`: {l}"
+            );
+        }
+    }
+}
+
+/// Warnings read like errors: `warning: MESSAGE`, with neither a timestamp nor a module path
+/// (they used to read `[2026-01-01T00:00:00Z WARN  penumbra::scene::load] MESSAGE`).
+#[test]
+fn warnings_and_errors_share_one_style() {
+    let d = common::cli::out_dir("warning-style");
+    let scene = d.join("w.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 8\nheight = 6\n\
+         [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n\
+         [[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 0, 0], [0, 0, 0], [0, 0, 0]]]\n",
+    )
+    .unwrap();
+    let out = d.join("w.png");
+    let (_, err) =
+        common::cli::succeeds(&["render", common::cli::s(&scene), "-o", common::cli::s(&out)]);
+    let warning = err
+        .lines()
+        .find(|l| l.contains("degenerate"))
+        .unwrap_or_else(|| panic!("no warning:\n{err}"));
+    assert!(
+        warning.starts_with("warning: ") && warning.contains("w.toml:10"),
+        "{warning}"
+    );
+    assert!(
+        !warning.contains("penumbra::") && !warning.contains("WARN"),
+        "{warning}"
+    );
+    let err = common::cli::refused(&["render", "no-such-scene.toml"], &["no-such-scene.toml"]);
+    assert!(err.starts_with("error: "), "{err}");
+}
+
+/// The README's "As a library" program is the crate-level doctest (less its hidden lines),
+/// so that `cargo test` compiles and runs the example a newcomer copies.
+#[test]
+fn the_readme_library_example_is_the_crate_doctest() {
+    let readme = std::fs::read_to_string(common::repo().join("README.md")).unwrap();
+    let section = readme
+        .split("\n## As a library")
+        .nth(1)
+        .expect("README has an \"As a library\" section");
+    let example: Vec<&str> = section
+        .split("```rust\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("the section has a rust block")
+        .lines()
+        .collect();
+    let lib = std::fs::read_to_string(common::repo().join("src/lib.rs")).unwrap();
+    let doc: Vec<&str> = lib
+        .lines()
+        .filter_map(|l| l.strip_prefix("//!"))
+        .map(|l| l.strip_prefix(' ').unwrap_or(l))
+        .skip_while(|l| *l != "```")
+        .skip(1)
+        .take_while(|l| *l != "```")
+        .filter(|l| !l.trim_start().starts_with("# "))
+        .collect();
+    assert_eq!(example, doc);
+}
