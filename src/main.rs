@@ -259,7 +259,8 @@ struct RenderArgs {
     /// The scene file (TOML).
     scene: PathBuf,
     /// Output image: .png (8-bit sRGB) or .exr (linear float). Written to a temporary file
-    /// and renamed, so an interrupted render never leaves a broken image.
+    /// and renamed, so an interrupted render never leaves a broken image. An existing file
+    /// keeps its mode; a read-only one is refused (exit 2).
     #[arg(short, long, default_value = "render.png")]
     output: PathBuf,
     #[command(flatten)]
