@@ -13,6 +13,7 @@ use penumbra::render::{self, Timings};
 use penumbra::scene::overrides::Overrides;
 use penumbra::scene::{self, Sampling, ShadowMode};
 use penumbra::shadows::{Method, Selection, SelectionOptions};
+use penumbra::stdio;
 
 #[derive(Parser)]
 #[command(
@@ -62,7 +63,7 @@ struct ImageArgs {
     #[command(flatten)]
     size: SizeArgs,
     /// Primary samples per pixel (a perfect square gives a regular subpixel grid).
-    /// Default: the scene's.
+    /// Default: the scene's [render] spp, else 1.
     #[arg(long)]
     spp: Option<u32>,
 }
@@ -134,10 +135,12 @@ struct ShadowArgs {
     /// Shadow method. Default: the scene's [render] shadows for render, analytic for probe.
     #[arg(long, value_enum)]
     shadows: Option<ShadowMode>,
-    /// Samples per light for sampled shadows (1 to 2^20). Default: the scene's.
+    /// Samples per light for sampled shadows (1 to 2^20). Default: the scene's [render]
+    /// samples, else 16.
     #[arg(long)]
     samples: Option<u32>,
-    /// Sample placement for sampled shadows.
+    /// Sample placement for sampled shadows. Default: the scene's [render] sampling, else
+    /// stratified.
     #[arg(long, value_enum)]
     sampling: Option<Sampling>,
     #[command(flatten)]
@@ -146,7 +149,8 @@ struct ShadowArgs {
 
 #[derive(Args)]
 struct ScalingArgs {
-    /// Triangle counts, comma-separated (each rounded to a blocks scene of 12 n^2).
+    /// Triangle counts, comma-separated, each from 12 to 20000000 (rounded to a blocks scene
+    /// of 12 n^2 triangles; 20000000 gives 19969200).
     #[arg(long, value_delimiter = ',', default_values_t = [10_000usize, 100_000, 1_000_000])]
     triangles: Vec<usize>,
     /// Image width.
@@ -228,14 +232,14 @@ fn run_stability(a: StabilityArgs) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<_>>()?
     };
-    print!("{}", stability::table(&rows));
+    stdio::print(&stability::table(&rows))?;
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
         let path = dir.join("stability.csv");
-        std::fs::write(&path, stability::csv(&rows))
+        penumbra::files::write_atomic(&path, stability::csv(&rows).as_bytes())
             .with_context(|| format!("{}: cannot write the CSV", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        stdio::eprintln(&format!("wrote {}", path.display()));
     }
     let failed = rows.iter().filter(|r| !r.passed()).count();
     anyhow::ensure!(failed == 0, "{failed} case(s) failed");
@@ -255,7 +259,8 @@ struct RenderArgs {
     /// The scene file (TOML).
     scene: PathBuf,
     /// Output image: .png (8-bit sRGB) or .exr (linear float). Written to a temporary file
-    /// and renamed, so an interrupted render never leaves a broken image.
+    /// and renamed, so an interrupted render never leaves a broken image. An existing file
+    /// keeps its mode; a read-only one is refused (exit 2).
     #[arg(short, long, default_value = "render.png")]
     output: PathBuf,
     #[command(flatten)]
@@ -398,9 +403,6 @@ const MAX_EXPOSURE: f64 = 64.0;
 
 fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.run.threads)?;
-    // SIGINT, SIGTERM or SIGXFSZ during the write leave no temporary file behind.
-    penumbra::files::remove_temporaries_on_signals()
-        .map_err(|e| anyhow::anyhow!("cannot watch for signals: {e}"))?;
     // The output's format and folder are checked before any work, not after the render.
     render::output::check_path(&a.output)?;
     let t = Instant::now();
@@ -454,8 +456,8 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         write_s: t.elapsed().as_secs_f64(),
         ..report.timings
     };
-    eprint!("{}", report.summary());
-    eprintln!("  wrote {}", a.output.display());
+    stdio::eprint(&report.summary());
+    stdio::eprintln(&format!("  wrote {}", a.output.display()));
     Ok(())
 }
 
@@ -481,7 +483,7 @@ fn run_probe(a: ProbeArgs) -> anyhow::Result<()> {
         method: Method::of_settings(&settings, c.method, opts),
         offset: a.offset,
     };
-    print!("{}", probe::csv(&probe::probe(&sc, &points, &opts)?));
+    stdio::print(&probe::csv(&probe::probe(&sc, &points, &opts)?))?;
     Ok(())
 }
 
@@ -510,7 +512,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         let Ok(mut b) = bar_now.lock() else { return };
         if b.0 != stage {
             b.1.finish_and_clear();
-            let nb = bar(quiet, "{msg:>14} [{bar:40}] {pos}/{len}");
+            let nb = bar(quiet, report::PROGRESS_TEMPLATE);
             nb.set_length(total);
             nb.set_message(stage.to_string());
             *b = (stage.to_string(), nb);
@@ -524,18 +526,15 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     }
     report::write_report(&result, &a.out)
         .with_context(|| format!("cannot write the report into {}", a.out.display()))?;
-    eprint!("{}", report::summary(&result));
-    eprintln!("  wrote {}", a.out.join("report.html").display());
+    stdio::eprint(&report::summary(&result));
+    stdio::eprintln(&format!("  wrote {}", a.out.join("report.html").display()));
     Ok(())
 }
 
 fn run_scaling(a: ScalingArgs) -> anyhow::Result<()> {
     threads(a.run.threads)?;
     for &t in &a.triangles {
-        anyhow::ensure!(
-            (12..=20_000_000).contains(&t),
-            "--triangles {t}: expected counts from 12 to 20000000"
-        );
+        penumbra::lab::report::scaling::check_triangles(t)?;
     }
     let o = Overrides {
         width: Some(a.width),
@@ -557,10 +556,10 @@ fn run_scaling(a: ScalingArgs) -> anyhow::Result<()> {
     let quiet = a.run.quiet;
     let r = penumbra::lab::report::scaling::scaling(&opts, &|t| {
         if !quiet {
-            eprintln!("  {t} triangles...")
+            stdio::eprintln(&format!("  {t} triangles..."))
         }
     })?;
-    print!("{}", penumbra::lab::report::scaling::scaling_table(&r));
+    stdio::print(&penumbra::lab::report::scaling::scaling_table(&r))?;
     Ok(())
 }
 
@@ -600,20 +599,28 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<bool> {
     };
     let report = stats::run(&sc, &opts)?;
     if a.csv {
-        eprintln!("# {}", report.header());
-        print!("{}", report.csv());
+        stdio::eprintln(&format!("# {}", report.header()));
+        stdio::print(&report.csv())?;
     } else {
-        print!("{}", report.table());
+        stdio::print(&report.table())?;
     }
     if !report.all_agree() {
-        eprintln!("error: some method's irradiance differs from the buffer's (see max_rel_diff)");
+        stdio::eprintln(
+            "error: some method's irradiance differs from the buffer's (see max_rel_diff)",
+        );
     }
     Ok(report.all_agree())
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    stdio::init_logger();
     let cli = Cli::parse();
+    // A signal that ends the process (SIGINT, SIGTERM, SIGHUP, ...) during a write leaves no
+    // temporary file behind, whichever command writes (an image, a report, a CSV).
+    if let Err(e) = penumbra::files::remove_temporaries_on_signals() {
+        stdio::eprintln(&format!("error: cannot watch for signals: {e}"));
+        return ExitCode::from(2);
+    }
     let r = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Probe(a) => run_probe(a),
@@ -628,8 +635,10 @@ fn main() -> ExitCode {
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of stdout went away (`| head`): stop quietly, as a Unix tool does.
+        Err(e) if stdio::is_closed_stdout(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            stdio::eprintln(&format!("error: {e:#}"));
             ExitCode::from(2)
         }
     }
