@@ -346,3 +346,63 @@ fn glossy_tubes_sampled_falls_toward_analytic() {
     }
     assert!(failures.is_empty(), "glossy-tubes: {failures:#?}");
 }
+
+/// A receiver at a crease where two meshes cross (a face leaning over a floor, as a
+/// scanned statue's base stands sunk in one) lies in free space above the floor, and
+/// both methods test it from there: the lift off its own surface must not carry it
+/// through the other one. The face's visible side looks down toward the camera, so a lift
+/// along its normal from a point within the lift's size (4e-7 here) of the floor ends
+/// under the floor, where the analytic side sees the light hidden and Embree's f32 rays,
+/// starting a hair under a plane, see through it part of the time. The camera looks at the
+/// crease with a 2e-5-degree field of view (2e-6 across), so that every sample hits within 1e-6 of it.
+/// Every face receiver above the floor sees the whole light (nothing lies between it and
+/// the tube), on both sides: visible fraction 1 analytic, and regular sampling at N = 16
+/// within 1e-6 of it (every ray reaches the light).
+///
+/// Known to fail: the floor, stored in f32 relative to the scene's centre (z = 0.9 here),
+/// lies at z = 2.38e-8, and a face receiver whose surface point is 5.8e-8 above it is
+/// lifted along its down-facing normal and rounded to the f32 grid (6e-8 apart at 0.9)
+/// onto the floor's plane, where the analytic clipper (the brute-force one too) sees the
+/// floor hide all but 7e-7 of the light and Embree's ray, leaving the plane, sees it all.
+/// The receiver must be kept clear of every surface, not only its own (a free-space check
+/// of the lift from the surface point, or a lift along the camera ray toward the eye that
+/// survives the f32 rounding).
+#[test]
+#[ignore = "known defect: a receiver at a crease between two meshes can be lifted onto the other mesh"]
+fn receivers_at_a_crease_between_two_meshes_stay_above_both() {
+    let text = "[camera]\neye = [0, -5, 2]\nlook_at = [0.0, 0.0, 0.0]\nfov_deg = 0.00002\n\
+                width = 64\nheight = 64\n\
+                [[light]]\na = [-1, -3, 3]\nb = [1, -3, 3]\nradius = 0\n\
+                [[mesh]]\ntriangles = [[[-9, -9, 0], [9, -9, 0], [9, 9, 0]], [[-9, -9, 0], [9, 9, 0], [-9, 9, 0]]]\n\
+                [[mesh]]\ntriangles = [[[-2, 0.1, -0.9], [2, 0.1, -0.9], [0, -0.3, 2.7]]]\n";
+    let scene = penumbra::scene::load_str(
+        text,
+        std::path::Path::new("."),
+        std::path::Path::new("crease.toml"),
+    )
+    .unwrap();
+    let s = Setup::new(scene, 4);
+    let a = s.run(&analytic());
+    let b = s.run(&sampled(16, Sampling::Regular));
+    let (mut face, mut near) = (0, 0);
+    for (k, &i) in s.index.iter().enumerate() {
+        let surf = s.g.samples[i as usize].as_ref().unwrap();
+        // The leaning face is mesh 2 (geometry 1); its surface points above the floor.
+        if surf.receiver.geom != 1 || !(surf.point.z > 0.0) {
+            continue;
+        }
+        face += 1;
+        near += (surf.point.z < 1e-5) as usize;
+        let (fa, fb) = (a.visible_fraction[k], b.visible_fraction[k]);
+        assert!(
+            (fa - 1.0).abs() < 1e-9 && (fb - 1.0).abs() < 1e-6,
+            "face point {:?} (receiver {:?}): analytic {fa}, sampled {fb}",
+            surf.point,
+            surf.receiver.x
+        );
+    }
+    assert!(
+        face > 1000 && near > 50,
+        "{face} face receivers, {near} near the crease"
+    );
+}

@@ -346,6 +346,7 @@ fn lights_reaching_beyond_the_geometry_are_refused_and_within_it_are_right() {
         }
     }
     assert!(lit > 100, "{lit} lit channels");
+}
 
 /// `scaling --triangles` takes its whole advertised range, 12 to 20 000 000: every count
 /// sizes a blocks scene within the generator's limit (20 000 000 used to round up to
