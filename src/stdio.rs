@@ -66,6 +66,7 @@ pub fn is_closed_stdout(e: &(dyn std::error::Error + 'static)) -> bool {
 /// ...), the same style as the CLI's own `error: MESSAGE`, without a timestamp or a module
 /// path. The level defaults to warnings and above; `RUST_LOG` changes it. Write errors are
 /// ignored, as by [`eprint`]. Calling it twice leaves the first logger in place.
+#[cfg(feature = "cli")]
 pub fn init_logger() {
     let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
         .format(|buf, record| {

@@ -388,7 +388,7 @@ fn receivers_at_a_crease_between_two_meshes_stay_above_both() {
     for (k, &i) in s.index.iter().enumerate() {
         let surf = s.g.samples[i as usize].as_ref().unwrap();
         // The leaning face is mesh 2 (geometry 1); its surface points above the floor.
-        if surf.receiver.geom != 1 || !(surf.point.z > 0.0) {
+        if surf.receiver.geom != 1 || surf.point.z <= 0.0 {
             continue;
         }
         face += 1;

@@ -219,9 +219,11 @@ impl Sampling {
     }
 }
 
-/// Command-line values by the types' own names (`name`), so that each name is spelt once.
+/// Command-line values by the types' own names (`name`), so that each name is spelt once
+/// (with the `cli` feature; nothing without it).
 macro_rules! value_enum_by_name {
     ($($t:ty),*) => {$(
+        #[cfg(feature = "cli")]
         impl clap::ValueEnum for $t {
             fn value_variants<'a>() -> &'a [Self] {
                 &<$t>::ALL

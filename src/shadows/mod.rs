@@ -92,9 +92,12 @@ crate::scene::value_enum_by_name!(Selection);
 impl std::str::FromStr for Selection {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        <Selection as clap::ValueEnum>::from_str(s, false).map_err(|_| {
-            format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined or brute")
-        })
+        Selection::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined or brute")
+            })
     }
 }
 
