@@ -1,4 +1,4 @@
-//! The files a user names. Reading them (scene, OBJ, MTL, probe points): regular files only
+//! The files a user names. Reading them (scene, OBJ, MTL, textures, probe points): regular files only
 //! (after following symlinks), and no larger than a documented cap, so that a FIFO or a
 //! character device (`/dev/zero`, a terminal) is refused at once instead of blocking or
 //! filling memory. Writing them (images, reports): through a temporary file beside the
@@ -18,6 +18,9 @@ pub const MAX_OBJ_BYTES: u64 = 4 << 30;
 pub const MAX_MTL_BYTES: u64 = 64 << 20;
 /// Largest probe points file (CSV): 1 GiB.
 pub const MAX_POINTS_BYTES: u64 = 1 << 30;
+/// Largest texture file (PNG, JPEG): 256 MiB (a compressed image of the largest accepted
+/// size, 2^28 texels, is far smaller unless it is noise).
+pub const MAX_TEXTURE_BYTES: u64 = 256 << 20;
 
 /// What kind of non-regular file `meta` describes, for messages.
 fn kind(meta: &std::fs::Metadata) -> &'static str {
@@ -46,9 +49,23 @@ fn refuse(meta: &std::fs::Metadata) -> io::Error {
 }
 
 /// The text of the regular file at `path`, at most `cap` bytes. Errors (with messages that
-/// name the cause): not a regular file (checked before opening, so a FIFO is never opened,
-/// and again on the open file), larger than `cap`, not UTF-8, or any I/O error.
+/// name the cause): those of [`read_bytes`], or not UTF-8.
 pub fn read_text(path: &Path, cap: u64) -> io::Result<String> {
+    String::from_utf8(read_bytes(path, cap)?).map_err(|e| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
+/// The bytes of the regular file at `path`, at most `cap`. Errors (with messages that name
+/// the cause): not a regular file (checked before opening, so a FIFO is never opened, and
+/// again on the open file), larger than `cap`, or any I/O error.
+pub fn read_bytes(path: &Path, cap: u64) -> io::Result<Vec<u8>> {
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(refuse(&meta));
@@ -73,15 +90,7 @@ pub fn read_text(path: &Path, cap: u64) -> io::Result<String> {
     if bytes.len() as u64 > cap {
         return Err(too_large(bytes.len() as u64));
     }
-    String::from_utf8(bytes).map_err(|e| {
-        io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!(
-                "not UTF-8 text (invalid byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ),
-        )
-    })
+    Ok(bytes)
 }
 
 /// The temporary files being written. A path is added under the lock in the same critical

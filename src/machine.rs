@@ -31,8 +31,10 @@ pub fn cores() -> usize {
 }
 
 /// The memory this process may still allocate, bytes, and where the figure comes from: the
-/// smaller of the kernel's `MemAvailable` and the cgroup's `memory.max` less its
-/// `memory.current`. None where neither can be read.
+/// smallest of the kernel's `MemAvailable`, the cgroup's `memory.max` less its
+/// `memory.current`, and the address-space limit (`ulimit -v`, RLIMIT_AS) less the
+/// process's address space (`VmSize`), past which an allocation fails however much memory
+/// is free. None where none can be read.
 pub fn available_memory() -> Option<(u64, String)> {
     let mut best: Option<(u64, String)> = None;
     let mut consider = |bytes: u64, what: &str| {
@@ -60,7 +62,29 @@ pub fn available_memory() -> Option<(u64, String)> {
             "memory left in the cgroup (/sys/fs/cgroup/memory.max)",
         );
     }
+    let status = std::fs::read_to_string("/proc/self/status").ok();
+    if let (Some(limit), Some(kib)) = (
+        std::fs::read_to_string("/proc/self/limits")
+            .ok()
+            .and_then(|t| address_space_limit(&t)),
+        status.as_deref().and_then(|t| kib_field(t, "VmSize:")),
+    ) {
+        consider(
+            limit.saturating_sub(kib * 1024),
+            "address space left (ulimit -v, /proc/self/limits)",
+        );
+    }
     best
+}
+
+/// The soft limit of `Max address space` in a /proc/PID/limits text, bytes; None where it
+/// is unlimited or absent.
+fn address_space_limit(limits: &str) -> Option<u64> {
+    limits
+        .lines()
+        .find_map(|l| l.strip_prefix("Max address space"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse::<u64>().ok())
 }
 
 /// Peak resident set size of this process (`VmHWM` of /proc/self/status), bytes; 0 where
@@ -90,6 +114,22 @@ mod tests {
         assert_eq!(kib_field(status, "VmRSS:"), None);
         let meminfo = "MemTotal:       24000000 kB\nMemAvailable:   12345678 kB\n";
         assert_eq!(kib_field(meminfo, "MemAvailable:"), Some(12_345_678));
+    }
+
+    #[test]
+    fn the_address_space_limit_is_the_soft_one() {
+        let head =
+            "Limit                     Soft Limit           Hard Limit           Units     \n";
+        let limited = format!(
+            "{head}Max data size             unlimited            unlimited            bytes     \n\
+             Max address space         3072000000           unlimited            bytes     \n"
+        );
+        assert_eq!(address_space_limit(&limited), Some(3_072_000_000));
+        let unlimited = format!(
+            "{head}Max address space         unlimited            unlimited            bytes\n"
+        );
+        assert_eq!(address_space_limit(&unlimited), None);
+        assert_eq!(address_space_limit(head), None);
     }
 
     #[test]

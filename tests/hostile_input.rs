@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::cli;
+
 const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 32\nheight = 24\n\
                      [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
 
@@ -313,4 +316,126 @@ fn sigterm_during_the_write_leaves_no_temporary_file() {
         return;
     }
     panic!("three renders finished before their write was seen");
+}
+
+/// `quad.toml` in `dir`: a quad per texture of `textures` (file names under `dir/maps`),
+/// each through its own material in `quad.mtl`, whose `map_Kd` lines are lines 2, 4, 6, ...
+fn textured_scene(dir: &Path, textures: &[&str]) -> PathBuf {
+    let (mut obj, mut mtl) = (String::from("mtllib quad.mtl\n"), String::new());
+    for (k, t) in textures.iter().enumerate() {
+        let x = 2 * k;
+        obj += &format!(
+            "v {x} 0 0\nv {} 0 0\nv {} 1 0\nv {x} 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+             usemtl m{k}\nf -4/-4 -3/-3 -2/-2 -1/-1\n",
+            x + 1,
+            x + 1
+        );
+        mtl += &format!("newmtl m{k}\nmap_Kd maps/{t}\n");
+    }
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    std::fs::write(dir.join("quad.obj"), obj).unwrap();
+    std::fs::write(dir.join("quad.mtl"), mtl).unwrap();
+    let scene = dir.join("quad.toml");
+    std::fs::write(&scene, format!("{SCENE}[[mesh]]\nobj = \"quad.obj\"\n")).unwrap();
+    scene
+}
+
+/// A texture that is a FIFO is refused at once by the same gate as the scene, OBJ and MTL
+/// files (never opened, so never blocking): one warning naming it, and the Kd colour.
+#[test]
+fn a_texture_fifo_is_refused_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = textured_scene(d.path(), &["pipe.png"]);
+    fifo(&d.path().join("maps"), "pipe.png");
+    let out = d.path().join("out.png");
+    let o = cli::run_within(
+        cli::bin().args(["render", s(&scene), "-q", "-o", s(&out)]),
+        Duration::from_secs(20),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("pipe.png") && err.contains("a FIFO, not a regular file"),
+        "{err}"
+    );
+}
+
+/// A single-colour PNG of `side` x `side` texels (it compresses to a small file).
+fn flat_png(path: &Path, side: u32) {
+    image::GrayImage::from_pixel(side, side, image::Luma([128]))
+        .save(path)
+        .unwrap();
+}
+
+/// Decoded textures count in the memory estimate, from their headers, before any is
+/// decoded: a small file of 4096^2 texels (48 MiB decoded) under `--max-memory 0.01` is
+/// refused, naming the texture and the MTL line that names it.
+#[test]
+fn a_texture_beyond_the_memory_limit_is_refused_up_front() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = textured_scene(d.path(), &["small.png", "big.png"]);
+    flat_png(&d.path().join("maps/small.png"), 4);
+    flat_png(&d.path().join("maps/big.png"), 4096);
+    assert!(
+        std::fs::metadata(d.path().join("maps/big.png"))
+            .unwrap()
+            .len()
+            < 1 << 20
+    );
+    let out = d.path().join("out.png");
+    let args = ["render", s(&scene), "-o", s(&out), "--max-memory", "0.01"];
+    cli::refused_within(
+        &args,
+        10,
+        &[
+            "textures",
+            "big.png",
+            "4096 x 4096",
+            "quad.mtl:4",
+            "--max-memory",
+        ],
+    );
+    // Within the limit it renders.
+    cli::succeeds(&[
+        "render",
+        s(&scene),
+        "-q",
+        "-o",
+        s(&out),
+        "--max-memory",
+        "1",
+    ]);
+}
+
+/// Twelve small PNGs of 12000^2 texels (5 GiB decoded) under a 3 GiB address-space limit
+/// (`ulimit -v`): refused up front against the address space left, not an abort when an
+/// allocation fails.
+#[test]
+fn large_textures_under_an_address_space_limit_are_refused_not_an_abort() {
+    let d = tempfile::tempdir().unwrap();
+    let names: Vec<String> = (0..12).map(|k| format!("t{k}.png")).collect();
+    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let scene = textured_scene(d.path(), &refs);
+    let first = d.path().join("maps/t0.png");
+    flat_png(&first, 12000);
+    for n in &names[1..] {
+        std::fs::copy(&first, d.path().join("maps").join(n)).unwrap();
+    }
+    let out = d.path().join("out.png");
+    let cmd = format!(
+        "ulimit -v 3000000; exec '{}' render '{}' -q -o '{}'",
+        env!("CARGO_BIN_EXE_penumbra"),
+        s(&scene),
+        s(&out)
+    );
+    let o = cli::run_within(
+        Command::new("bash").args(["-c", &cmd]),
+        Duration::from_secs(60),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in ["textures", "12000 x 12000", "address space"] {
+        assert!(err.contains(n), "stderr lacks `{n}`:\n{err}");
+    }
 }

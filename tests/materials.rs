@@ -355,3 +355,96 @@ fn mtl_emission_is_a_warning_naming_the_mesh() {
     );
     assert!(!ke[0].contains("floor"), "{ke:?}");
 }
+
+/// One triangle whose material `m` comes from `tri.mtl` with the text `mtl`.
+fn mtl_triangle(dir: &Path, mtl: &str) -> (Scene, Vec<String>) {
+    std::fs::write(
+        dir.join("tri.obj"),
+        "mtllib tri.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("tri.mtl"), mtl).unwrap();
+    load(dir, &format!("{CAMERA}[[mesh]]\nobj = \"tri.obj\"\n"))
+}
+
+/// Colour lines short of numbers (which once panicked inside the MTL parser): one number is
+/// the MTL format's grey (g = b = r), two or none a warning naming the MTL file and line,
+/// the field then unset; never a panic.
+#[test]
+fn mtl_colour_lines_short_of_numbers_are_read_or_warned_never_a_panic() {
+    let d = tempfile::tempdir().unwrap();
+    // One number: r = g = b, as the MTL format says.
+    let (s, w) = mtl_triangle(d.path(), "newmtl m\nKd 0.5\nKs 0.25\nNs 8\nKa 1\n");
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(s.meshes[0].albedo, [0.5; 3]);
+    assert_eq!(s.meshes[0].specular, [0.25; 3]);
+    let (_, w) = mtl_triangle(d.path(), "newmtl m\nKe 1\n");
+    assert!(w.iter().any(|w| w.contains("Ke")), "{w:?}");
+    // Ka is not read (the ambient term is the scene's): whatever follows it is no matter.
+    let (_, w) = mtl_triangle(d.path(), "newmtl m\nKa 1 1\nKa\n");
+    assert!(w.is_empty(), "{w:?}");
+    // Two numbers, or none: a warning at the line, the field unset.
+    for (text, line, key) in [
+        ("newmtl m\nKd 0.5 0.5\n", 2, "Kd"),
+        ("newmtl m\nKd 0.2 0.3 0.4\nKs 0.5 0.5\n", 3, "Ks"),
+        ("newmtl m\n\nKe 1 x 1\n", 3, "Ke"),
+        ("newmtl m\nKs\n", 2, "Ks"),
+        ("newmtl m\nKd\n", 2, "Kd"),
+    ] {
+        let (s, w) = mtl_triangle(d.path(), text);
+        let at = format!("tri.mtl:{line}");
+        assert!(
+            w.iter()
+                .any(|w| w.contains(&at) && w.contains(key) && w.contains("expected")),
+            "{text:?}: {w:?}"
+        );
+        assert_eq!(s.meshes[0].specular, [0.0; 3], "{text:?}");
+        if key == "Kd" {
+            assert_eq!(s.meshes[0].albedo, [0.8; 3], "{text:?}");
+        }
+    }
+}
+
+/// Ns, like every MTL number, is checked by one policy: not finite or negative is a warning
+/// naming the line and the default 32; above 10,000 (infinity included) a warning and
+/// 10,000; in range, taken without a word.
+#[test]
+fn mtl_ns_out_of_range_is_a_warning_and_a_stated_value() {
+    let d = tempfile::tempdir().unwrap();
+    for (ns, want, warned) in [
+        ("50", 50.0, false),
+        ("0", 0.0, false),
+        ("inf", 10_000.0, true),
+        ("1e30", 10_000.0, true),
+        ("1e39", 10_000.0, true),
+        ("-5", 32.0, true),
+        ("nan", 32.0, true),
+        ("-inf", 32.0, true),
+    ] {
+        let (s, w) = mtl_triangle(d.path(), &format!("newmtl m\nKs 0.5 0.5 0.5\nNs {ns}\n"));
+        assert_eq!(s.meshes[0].shininess, want, "Ns {ns}");
+        if warned {
+            assert!(
+                w.iter()
+                    .any(|w| w.contains("tri.mtl:3") && w.contains("Ns") && w.contains("expected")),
+                "Ns {ns}: {w:?}"
+            );
+        } else {
+            assert!(w.is_empty(), "Ns {ns}: {w:?}");
+        }
+    }
+    // Kd and Ks out of range name their line too.
+    let (s, w) = mtl_triangle(d.path(), "newmtl m\nKd 1.5 0 0\nKs nan 0 0\n");
+    assert_eq!(s.meshes[0].albedo, [0.8; 3]);
+    assert_eq!(s.meshes[0].specular, [0.0; 3]);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("tri.mtl:2") && w.contains("Kd")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("tri.mtl:3") && w.contains("Ks")),
+        "{w:?}"
+    );
+}

@@ -660,3 +660,39 @@ fn context_survives_multi_line_arrays() {
         &["mesh 2", "shiny", "expected"],
     );
 }
+
+/// Texture coordinates and normals are held to the rule of vertices: a coordinate that is
+/// not finite in f32 (`nan`, `inf`, `1e39`) is an error naming the OBJ file and its line,
+/// not a face rendered black or a normal quietly replaced.
+#[test]
+fn obj_non_finite_texture_coordinate_or_normal() {
+    let d = tempfile::tempdir().unwrap();
+    for (line, what) in [
+        ("vt nan nan", "texture coordinate"),
+        ("vt inf inf", "texture coordinate"),
+        ("vt 1e39 1e39", "texture coordinate"),
+        ("vt 0 -inf", "texture coordinate"),
+        ("vn nan 0 1", "normal"),
+        ("vn 0 0 1e39", "normal"),
+    ] {
+        std::fs::write(
+            d.path().join("m.obj"),
+            format!("v 0 0 0\nv 1 0 0\nv 0 1 0\n{line}\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\n"),
+        )
+        .unwrap();
+        let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"m.obj\"\n");
+        let e = match load_str_with_report(&text, d.path(), Path::new("mem/scene.toml")) {
+            Ok(_) => panic!("{line}: accepted"),
+            Err(e) => e,
+        };
+        assert!(
+            matches!(*e.kind, ErrorKind::Obj { line: Some(4), .. }),
+            "{line}: {e:?}"
+        );
+        check(
+            &e,
+            line_of(&text, "obj ="),
+            &["m.obj:4", what, "not finite", "expected finite"],
+        );
+    }
+}

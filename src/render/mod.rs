@@ -61,6 +61,9 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
 /// `shadow_scene` falls back to the primary scene (correct, the lamps being masked out of
 /// shadow rays, but slower).
 pub fn prepare_with(scene: &Scene, shadow_rays: bool) -> Result<Prepared, EmbreeError> {
+    // The textures are decoded here, after the memory check of `render_within` (which counts
+    // them) and before any ray samples them; one that cannot be is a warning and its Kd.
+    scene.decode_textures();
     let t = Instant::now();
     let device = embree::Device::new()?;
     // The meshes in scene order (geometry IDs 0.. for the non-empty ones), the same in

@@ -96,41 +96,72 @@ pub struct Estimate {
     pub embree: u64,
     /// One tile's per-sample state.
     pub tile: u64,
+    /// The decoded textures (3 bytes a texel, and their files' bytes) and, while the
+    /// largest undecoded one is decoded, the decoder's output (see
+    /// [`crate::scene::Texture::decode_bytes`]).
+    pub textures: u64,
 }
 
 impl Estimate {
     /// The sum.
     pub fn total(&self) -> u64 {
-        self.frame + self.embree + self.tile
+        self.frame + self.embree + self.tile + self.textures
     }
 }
 
-/// The memory a render of `scene` at `spp` will allocate beyond the scene itself (the
-/// analytic method's buffers, which depend on the occluders, are not counted).
+/// The memory a render of `scene` at `spp` will allocate beyond the scene itself, and the
+/// scene's textures, which the render decodes (the analytic method's buffers, which
+/// depend on the occluders, are not counted).
 pub fn estimate(scene: &Scene, spp: u32) -> Estimate {
     let (w, h) = (scene.camera.width as u64, scene.camera.height as u64);
     let px = w * h;
     let samples = (px * spp.max(1) as u64).min(tile_samples(scene.lights.len()));
     let triangles: u64 = scene.meshes.iter().map(|m| m.indices.len() as u64).sum();
+    let textures = scene.textures();
     Estimate {
         // f32 RGB, plus the encoder's copy (f32 RGB for EXR; sRGB bytes for PNG are less).
         frame: px * 24,
         embree: triangles * EMBREE_BYTES_PER_TRIANGLE,
         tile: samples * bytes_per_sample(scene.lights.len()),
+        // Decoded one after another: only one decoder's output is held at a time.
+        textures: textures.iter().map(|t| t.resident_bytes()).sum::<u64>()
+            + textures.iter().map(|t| t.decode_bytes()).max().unwrap_or(0),
     }
+}
+
+/// The texture that weighs most in the estimate, described for messages: its file, the MTL
+/// line naming it, its size in texels and bytes.
+fn largest_texture(scene: &Scene) -> Option<String> {
+    let t = scene
+        .textures()
+        .into_iter()
+        .max_by_key(|t| t.resident_bytes() + t.decode_bytes())?;
+    let (w, h) = t.size();
+    let what = t
+        .source()
+        .map_or("a texture".to_string(), |s| s.to_string());
+    Some(format!(
+        "; the largest texture is {what}, {w} x {h} texels, {} decoded",
+        gib(t.resident_bytes() + t.decode_bytes())
+    ))
 }
 
 /// A render that would not fit.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "the render needs an estimated {} (frame {}, Embree scene {}, one tile {}), more than the {} \
-     {}: expected a smaller image or fewer triangles (tiles bound the rest)",
+    "the render needs an estimated {} (frame {}, Embree scene {}, one tile {}, textures {}), \
+     more than the {} {}{}: expected a smaller image, fewer triangles or smaller textures \
+     (tiles bound the rest)",
     gib(.estimate.total()), gib(.estimate.frame), gib(.estimate.embree), gib(.estimate.tile),
-    gib(*.limit), .limit_source
+    gib(.estimate.textures), gib(*.limit), .limit_source,
+    .largest_texture.as_deref().unwrap_or_default()
 )]
 pub struct TooLarge {
     /// The estimate.
     pub estimate: Estimate,
+    /// `; the largest texture is FILE (map_Kd at MTL:LINE), W x H texels, N GiB decoded`,
+    /// where the scene has textures.
+    pub largest_texture: Option<String>,
     /// The limit, bytes.
     pub limit: u64,
     /// Where the limit came from.
@@ -152,6 +183,7 @@ pub fn check(scene: &Scene, spp: u32, limit: Option<(u64, String)>) -> Result<Es
         if estimate.total() > limit {
             return Err(TooLarge {
                 estimate,
+                largest_texture: largest_texture(scene),
                 limit,
                 limit_source,
             });

@@ -601,7 +601,7 @@ struct RawMesh {
     texcoords: Option<Vec<[f64; 2]>>,
     indices: Vec<[u32; 3]>,
     kd: Option<[f64; 3]>,
-    diffuse_map: Option<PathBuf>,
+    diffuse_map: Option<super::texture::TextureRef>,
     ks: Option<[f64; 3]>,
     ns: Option<f64>,
 }
@@ -876,14 +876,15 @@ fn place(
             .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
         // The scene's albedo overrides the texture as it does Kd.
         let texture = match raw.diffuse_map.take().filter(|_| material.albedo.is_none()) {
-            Some(path) => textures
-                .entry(path.clone())
-                .or_insert_with(|| match Texture::load(&path) {
+            // Opened (read through the regular-file gate, header parsed), not decoded:
+            // the render decodes it once its memory estimate, which counts it, is checked.
+            Some(src) => textures
+                .entry(src.path.clone())
+                .or_insert_with(|| match Texture::open(&src) {
                     Ok(t) => Some(Arc::new(t)),
                     Err(why) => {
                         report.warnings.push(format!(
-                            "{where_}: {ctx}: texture {} ({why}); using the Kd colour",
-                            path.display()
+                            "{where_}: {ctx}: texture {src}: {why}; using the Kd colour"
                         ));
                         None
                     }

@@ -7,8 +7,10 @@
 pub mod arity;
 pub mod builder;
 pub mod desc;
+pub mod fields;
 pub mod generators;
 pub mod load;
+pub mod mtl;
 pub mod obj;
 pub mod overrides;
 pub mod texture;
@@ -133,7 +135,8 @@ impl Mesh {
                 let w = 1.0 - u - v;
                 let s = w * a[0] as f64 + u * b[0] as f64 + v * c[0] as f64;
                 let r = w * a[1] as f64 + u * b[1] as f64 + v * c[1] as f64;
-                t.sample(s, r)
+                // An image that could not be decoded was warned about: its colour instead.
+                t.sample(s, r).unwrap_or(self.albedo)
             }
             _ => self.albedo,
         }
@@ -293,6 +296,35 @@ impl Scene {
     /// The world position of a stored (origin-relative) vertex.
     pub fn world(&self, p: [f32; 3]) -> DVec3 {
         self.origin + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+    }
+
+    /// The distinct textures of the meshes (one per file: meshes share them), in mesh order.
+    pub fn textures(&self) -> Vec<&Arc<Texture>> {
+        let mut out: Vec<&Arc<Texture>> = Vec::new();
+        for t in self.meshes.iter().filter_map(|m| m.texture.as_ref()) {
+            if !out.iter().any(|u| Arc::ptr_eq(u, t)) {
+                out.push(t);
+            }
+        }
+        out
+    }
+
+    /// Decodes every texture not yet decoded (after the memory estimate that counts them
+    /// has been checked): one warning for each that cannot be, whose meshes then use their
+    /// Kd colour. The warnings are also sent to `log::warn!`.
+    pub fn decode_textures(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        for t in self.textures() {
+            if let Err(why) = t.decode() {
+                let w = match t.source() {
+                    Some(src) => format!("texture {src}: {why}; using the Kd colour"),
+                    None => format!("texture: {why}; using the Kd colour"),
+                };
+                log::warn!("{w}");
+                warnings.push(w);
+            }
+        }
+        warnings
     }
 
     /// Total number of triangles over all meshes.

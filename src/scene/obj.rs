@@ -1,9 +1,14 @@
-//! OBJ/MTL loading through `tobj`, with a line-numbered validation pass of our own in
-//! front of it (tobj reports neither the line of an error nor non-finite coordinates).
+//! OBJ loading through `tobj`, with a line-numbered validation pass of our own in front of
+//! it (tobj reports neither the line of an error nor non-finite coordinates); MTL files are
+//! read by our own reader ([`super::mtl`]), and tobj is given only their material names.
 
 use std::cell::RefCell;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
+
+use super::fields::{self, Policy, Reading};
+use super::mtl;
+use super::texture::TextureRef;
 
 /// One OBJ model (an `o`/`g` group with one material), before placement.
 #[derive(Debug)]
@@ -23,7 +28,7 @@ pub struct RawModel {
     /// The material's diffuse colour (Kd), when the model has a usable one.
     pub kd: Option<[f64; 3]>,
     /// The material's diffuse texture (`map_Kd`), resolved relative to its MTL file.
-    pub diffuse_map: Option<PathBuf>,
+    pub diffuse_map: Option<TextureRef>,
     /// The material's specular colour (Ks), when it has a usable one.
     pub ks: Option<[f64; 3]>,
     /// The material's specular exponent (Ns), when it has a usable one.
@@ -56,14 +61,15 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
             line: None,
             message: format!("cannot read: {e}: expected a readable OBJ file"),
         })?;
-    validate(&text)?;
+    validate(&text, path, warnings)?;
 
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_failures: RefCell<Vec<(PathBuf, String)>> = RefCell::new(Vec::new());
-    // The directory of each loaded MTL file with its number of materials, in load order
-    // (tobj appends the libraries' materials in that order): texture paths are relative to
-    // the MTL file that names them.
-    let mtl_dirs: RefCell<Vec<(PathBuf, usize)>> = RefCell::new(Vec::new());
+    let mtl_warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
+    // Each loaded MTL file with its materials, in load order: tobj appends the libraries'
+    // materials in that order, so that its material ids index the concatenation. Texture
+    // paths are relative to the MTL file that names them.
+    let libraries: RefCell<Vec<(PathBuf, Vec<mtl::Material>)>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         single_index: true,
         triangulate: true,
@@ -72,9 +78,10 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     };
     let loaded = tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |p| {
         let full = dir.join(p);
-        // Our own read (regular files only, capped), then tobj's parser.
-        let r = match crate::files::read_text(&full, crate::files::MAX_MTL_BYTES) {
-            Ok(text) => tobj::load_mtl_buf(&mut Cursor::new(text.as_bytes())),
+        // Our own read (regular files only, capped) and reader; tobj parses only the
+        // `newmtl` lines we give it, one per material, to map `usemtl` names to ids.
+        let mats = match crate::files::read_text(&full, crate::files::MAX_MTL_BYTES) {
+            Ok(text) => mtl::parse(&text, &full, &mut mtl_warnings.borrow_mut()),
             Err(e) => {
                 mtl_failures
                     .borrow_mut()
@@ -82,19 +89,29 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
                 return Err(tobj::LoadError::OpenFileFailed);
             }
         };
+        let names: String = mats
+            .iter()
+            .map(|m| format!("newmtl {}\n", m.name))
+            .collect();
+        let r = tobj::load_mtl_buf(&mut Cursor::new(names.as_bytes()));
         match &r {
+            // The names are non-empty and trimmed, one a line: tobj reads each back.
+            Ok((got, _)) if got.len() == mats.len() => libraries.borrow_mut().push((full, mats)),
+            Ok(_) => {
+                mtl_failures
+                    .borrow_mut()
+                    .push((full, "material names not read back (a bug)".into()));
+                return Err(tobj::LoadError::MaterialParseError);
+            }
             Err(e) => mtl_failures.borrow_mut().push((full, e.to_string())),
-            Ok((mats, _)) => mtl_dirs.borrow_mut().push((
-                full.parent().map(Path::to_path_buf).unwrap_or_default(),
-                mats.len(),
-            )),
         }
         r
     });
-    let (models, materials) = loaded.map_err(|e| ObjError {
+    let (models, _) = loaded.map_err(|e| ObjError {
         line: None,
         message: format!("malformed OBJ ({e}): expected a valid Wavefront OBJ file"),
     })?;
+    warnings.extend(mtl_warnings.into_inner());
     for (mtl, why) in mtl_failures.into_inner() {
         warnings.push(format!(
             "OBJ file {}: material library {} could not be loaded ({why}); using the scene's albedo, or the default grey where it sets none",
@@ -102,17 +119,12 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
             mtl.display()
         ));
     }
-    let materials = materials.unwrap_or_default();
-    let mtl_dirs = mtl_dirs.into_inner();
-    let mtl_dir_of = |mut i: usize| -> PathBuf {
-        for (d, n) in &mtl_dirs {
-            if i < *n {
-                return d.clone();
-            }
-            i -= n;
-        }
-        dir.clone()
-    };
+    // Material id -> (its MTL file, the material).
+    let libraries = libraries.into_inner();
+    let materials: Vec<(&Path, &mtl::Material)> = libraries
+        .iter()
+        .flat_map(|(f, ms)| ms.iter().map(move |m| (f.as_path(), m)))
+        .collect();
     // Per-group findings, reported once per OBJ file (a file of 42 groups gives one
     // warning, not 42): what, and the groups concerned.
     let mut missing_normals: Vec<String> = Vec::new();
@@ -173,14 +185,15 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
                     .collect(),
             )
         };
-        let material = m
-            .material_id
-            .and_then(|i| materials.get(i).map(|mat| (i, mat)));
-        let diffuse_map = material.and_then(|(i, mat)| {
-            mat.diffuse_texture
-                .as_ref()
-                .filter(|t| !t.trim().is_empty())
-                .map(|t| mtl_dir_of(i).join(t.trim()))
+        let material = m.material_id.and_then(|i| materials.get(i)).copied();
+        let diffuse_map = material.and_then(|(file, mat)| {
+            let (tex, line) = mat.map_kd.as_ref()?;
+            let mtl_dir = file.parent().unwrap_or(Path::new(""));
+            Some(TextureRef {
+                path: mtl_dir.join(tex),
+                mtl: file.to_path_buf(),
+                line: *line,
+            })
         });
         let texcoords = if diffuse_map.is_none() {
             None
@@ -195,45 +208,16 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
                     .collect(),
             )
         };
-        let ks = material.and_then(|(_, mat)| mat.specular).and_then(|ks| {
-            if ks.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-                Some(ks.map(f64::from))
-            } else {
-                warnings.push(format!(
-                    "OBJ file {}: material `{}` has Ks {ks:?} outside [0, 1]; no specular term",
-                    path.display(),
-                    mat_name(material)
-                ));
-                None
-            }
-        });
-        let ns = material
-            .and_then(|(_, mat)| mat.shininess)
-            .map(f64::from)
-            .filter(|n| n.is_finite() && *n >= 0.0)
-            .map(|n| n.min(crate::scene::MAX_SHININESS));
+        // The MTL reader checked every number (fields::FIELDS): these are in range.
+        let (kd, ks, ns) = match material {
+            Some((_, mat)) => (mat.kd, mat.ks, mat.ns),
+            None => (None, None, None),
+        };
         if let Some((_, mat)) = material {
-            if mat.emissive.is_some_and(|ke| ke.iter().any(|c| *c > 0.0)) {
+            if mat.ke.is_some_and(|ke| ke.iter().any(|c| *c > 0.0)) {
                 emissive.push(format!("`{name}` (material `{}`)", mat.name));
             }
         }
-        let kd = match material.map(|(_, mat)| mat) {
-            Some(mat) => match mat.diffuse {
-                Some(kd) if kd.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) => {
-                    Some(kd.map(f64::from))
-                }
-                Some(kd) => {
-                    warnings.push(format!(
-                        "OBJ file {}: material `{}` has Kd {kd:?} outside [0, 1]; using the default grey albedo",
-                        path.display(),
-                        mat.name
-                    ));
-                    None
-                }
-                None => None,
-            },
-            None => None,
-        };
         out.push(RawModel {
             name,
             positions,
@@ -291,12 +275,9 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     Ok(out)
 }
 
-fn mat_name(m: Option<(usize, &tobj::Material)>) -> &str {
-    m.map_or("", |(_, mat)| mat.name.as_str())
-}
-
-/// Line-numbered checks of vertex data and face indices, before tobj sees the text.
-fn validate(text: &str) -> Result<(), ObjError> {
+/// Line-numbered checks of vertex data (by the table of [`fields::FIELDS`]) and face
+/// indices, before tobj sees the text.
+fn validate(text: &str, path: &Path, warnings: &mut Vec<String>) -> Result<(), ObjError> {
     // Totals first: positive indices may refer to any vertex of the file.
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     for line in text.lines() {
@@ -313,20 +294,25 @@ fn validate(text: &str) -> Result<(), ObjError> {
         let ln = k + 1;
         let mut words = line.split_whitespace();
         match words.next() {
-            Some("v") => {
-                seen[0] += 1;
+            Some(key @ ("v" | "vt" | "vn")) => {
+                seen[["v", "vt", "vn"]
+                    .iter()
+                    .position(|k| *k == key)
+                    .unwrap_or(0)] += 1;
                 let xs: Vec<&str> = words.collect();
-                check_floats(ln, "vertex", &xs, 3, true)?;
-            }
-            Some("vt") => {
-                seen[1] += 1;
-                let xs: Vec<&str> = words.collect();
-                check_floats(ln, "texture coordinate", &xs, 2, false)?;
-            }
-            Some("vn") => {
-                seen[2] += 1;
-                let xs: Vec<&str> = words.collect();
-                check_floats(ln, "normal", &xs, 3, false)?;
+                if let Some(field) = fields::field(key) {
+                    if let Reading::Bad {
+                        message, policy, ..
+                    } = fields::read(field, &xs)
+                    {
+                        if policy == Policy::Error {
+                            return Err(ObjError::at(ln, message));
+                        }
+                        // No OBJ field warns today (the table's OBJ rows are errors); one
+                        // that did would be named with its line, and tobj would read it.
+                        warnings.push(format!("OBJ file {}:{ln}: {message}", path.display()));
+                    }
+                }
             }
             Some("f") => {
                 let corners: Vec<&str> = words.collect();
@@ -351,42 +337,6 @@ fn validate(text: &str) -> Result<(), ObjError> {
                 }
             }
             _ => {}
-        }
-    }
-    Ok(())
-}
-
-fn check_floats(
-    ln: usize,
-    what: &str,
-    xs: &[&str],
-    n: usize,
-    finite: bool,
-) -> Result<(), ObjError> {
-    if xs.len() < n {
-        return Err(ObjError::at(
-            ln,
-            format!(
-                "{what} with {} numbers (truncated file?): expected {n}",
-                xs.len()
-            ),
-        ));
-    }
-    for x in &xs[..n] {
-        match x.parse::<f32>() {
-            Ok(v) if finite && !v.is_finite() => {
-                return Err(ObjError::at(
-                    ln,
-                    format!("{what} coordinate `{x}` is not finite: expected finite numbers"),
-                ))
-            }
-            Ok(_) => {}
-            Err(_) => {
-                return Err(ObjError::at(
-                    ln,
-                    format!("{what} coordinate `{x}` is not a number: expected {n} numbers"),
-                ))
-            }
         }
     }
     Ok(())
