@@ -448,3 +448,31 @@ fn mtl_ns_out_of_range_is_a_warning_and_a_stated_value() {
         "{w:?}"
     );
 }
+
+/// A texture whose header is sound but whose data is cut off opens at load (its size is
+/// known for the memory estimate) and fails when the render decodes it: the mesh then
+/// renders its Kd colour, as for a missing texture.
+#[test]
+fn a_texture_cut_off_after_its_header_renders_the_kd_colour() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("models/maps")).unwrap();
+    let img = image::RgbImage::from_fn(64, 64, |x, y| image::Rgb([x as u8, y as u8, 3]));
+    let mut png = Vec::new();
+    image::DynamicImage::ImageRgb8(img)
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    std::fs::write(d.path().join("models/maps/cut.png"), &png[..png.len() / 2]).unwrap();
+    let (s, w) = quad_scene(
+        d.path(),
+        "newmtl tex\nKd 0.25 0.5 0.75\nmap_Kd maps/cut.png\n",
+    );
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(s.meshes[0].texture.as_ref().unwrap().size(), (64, 64));
+    assert_eq!(radiance_at(&s, 0.3, 0.3), [0.25, 0.5, 0.75]);
+    let warnings = s.decode_textures();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("cut.png") && warnings[0].contains("quad.mtl:3"),
+        "{warnings:?}"
+    );
+}

@@ -61,9 +61,6 @@ pub fn prepare(scene: &Scene) -> Result<Prepared, EmbreeError> {
 /// `shadow_scene` falls back to the primary scene (correct, the lamps being masked out of
 /// shadow rays, but slower).
 pub fn prepare_with(scene: &Scene, shadow_rays: bool) -> Result<Prepared, EmbreeError> {
-    // The textures are decoded here, after the memory check of `render_within` (which counts
-    // them) and before any ray samples them; one that cannot be is a warning and its Kd.
-    scene.decode_textures();
     let t = Instant::now();
     let device = embree::Device::new()?;
     // The meshes in scene order (geometry IDs 0.. for the non-empty ones), the same in
@@ -395,7 +392,8 @@ pub enum RenderError {
 pub struct Limits {
     /// Pixel samples per tile at most ([`tiles::tile_samples`] by default).
     pub tile_samples: Option<u64>,
-    /// Bytes the render may allocate beyond the scene, and where that figure comes from;
+    /// Bytes the render may allocate beyond the scene (its textures, which the render
+    /// decodes, included), and where that figure comes from;
     /// None: the memory available ([`tiles::available_memory`]).
     pub memory: Option<(u64, String)>,
 }
@@ -446,6 +444,10 @@ pub fn render_within(
     let spp = spp.max(1);
     check_range(scene)?;
     tiles::check(scene, spp, limits.memory.clone())?;
+    // The textures are decoded once the estimate that counts them is checked, before any
+    // ray samples them (elsewhere, as in `probe`, on first use); one that cannot be is a
+    // warning and its meshes' Kd.
+    scene.decode_textures();
     let prepared = prepare_with(scene, matches!(method, Method::Sampled { .. }))?;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let max = limits

@@ -311,20 +311,12 @@ impl Scene {
 
     /// Decodes every texture not yet decoded (after the memory estimate that counts them
     /// has been checked): one warning for each that cannot be, whose meshes then use their
-    /// Kd colour. The warnings are also sent to `log::warn!`.
+    /// Kd colour. A failure is sent to `log::warn!` once, when it happens.
     pub fn decode_textures(&self) -> Vec<String> {
-        let mut warnings = Vec::new();
-        for t in self.textures() {
-            if let Err(why) = t.decode() {
-                let w = match t.source() {
-                    Some(src) => format!("texture {src}: {why}; using the Kd colour"),
-                    None => format!("texture: {why}; using the Kd colour"),
-                };
-                log::warn!("{w}");
-                warnings.push(w);
-            }
-        }
-        warnings
+        self.textures()
+            .into_iter()
+            .filter_map(|t| t.decode().err().map(|why| t.warning(why)))
+            .collect()
     }
 
     /// Total number of triangles over all meshes.

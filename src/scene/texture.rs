@@ -238,11 +238,31 @@ impl Texture {
 
     /// Decodes the texels, once (later calls return the first call's result). Errors: the
     /// image data is malformed or truncated, or memory for it cannot be allocated.
+    /// The first failure is sent to `log::warn!` (see [`Texture::warning`]).
     pub fn decode(&self) -> Result<(), &str> {
-        match self.texels.get_or_init(|| self.decode_now()) {
+        match self.decoded() {
             Ok(_) => Ok(()),
             Err(e) => Err(e),
         }
+    }
+
+    /// The warning for a texture that cannot be decoded: `texture FILE (map_Kd at MTL:LINE):
+    /// WHY; using the Kd colour`.
+    pub fn warning(&self, why: &str) -> String {
+        match &self.source {
+            Some(src) => format!("texture {src}: {why}; using the Kd colour"),
+            None => format!("texture: {why}; using the Kd colour"),
+        }
+    }
+
+    fn decoded(&self) -> &Result<Vec<u8>, String> {
+        self.texels.get_or_init(|| {
+            let r = self.decode_now();
+            if let Err(why) = &r {
+                log::warn!("{}", self.warning(why));
+            }
+            r
+        })
     }
 
     fn decode_now(&self) -> Result<Vec<u8>, String> {
@@ -258,11 +278,7 @@ impl Texture {
 
     /// The texels, decoding them on first use; None where they cannot be decoded.
     fn texels(&self) -> Option<&[u8]> {
-        self.texels
-            .get_or_init(|| self.decode_now())
-            .as_ref()
-            .ok()
-            .map(Vec::as_slice)
+        self.decoded().as_ref().ok().map(Vec::as_slice)
     }
 
     /// Width and height in texels.
