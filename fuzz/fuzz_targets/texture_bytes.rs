@@ -21,7 +21,11 @@ fn dir() -> &'static PathBuf {
              usemtl m\nf 1/1 2/2 3/3\nf 2/2 4/4 3/3\n",
         )
         .unwrap();
-        std::fs::write(d.join("fuzz.mtl"), "newmtl m\nKd 0.25 0.5 0.75\nmap_Kd fuzz.img\n").unwrap();
+        std::fs::write(
+            d.join("fuzz.mtl"),
+            "newmtl m\nKd 0.25 0.5 0.75\nmap_Kd fuzz.img\n",
+        )
+        .unwrap();
         d
     })
 }
