@@ -2,15 +2,11 @@
 //! and exit code 2, without a panic, and a failed render leaves no partial image and never
 //! overwrites an existing one.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("penumbra-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::{Path, PathBuf};
+
+use common::cli::{out_dir, refused, s};
 
 const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 8\nheight = 8\n\
                      [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
@@ -21,46 +17,21 @@ fn scene_with(d: &Path, mesh: &str) -> PathBuf {
     p
 }
 
-/// Runs penumbra; asserts exit code 2, no panic, and that stderr holds every `needle`.
-fn fails(args: &[&str], needles: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_penumbra"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?}: exit {:?}, stderr:\n{err}",
-        out.status
-    );
-    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: stderr lacks `{n}`:\n{err}");
-    }
-    err
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 #[test]
 fn missing_scene_file() {
-    let d = dir("missing");
+    let d = out_dir("missing");
     let p = d.join("absent.toml");
-    fails(
+    refused(
         &["render", s(&p)],
         &[s(&p), "cannot read the scene file", "expected"],
     );
-    fails(&["probe", s(&p), "--points", s(&p)], &[s(&p)]);
+    refused(&["probe", s(&p), "--points", s(&p)], &[s(&p)]);
 }
 
 #[test]
 fn directory_as_scene() {
-    let d = dir("directory");
-    fails(
+    let d = out_dir("directory");
+    refused(
         &["render", s(&d)],
         &[s(&d), "not a regular file", "expected"],
     );
@@ -68,10 +39,10 @@ fn directory_as_scene() {
 
 #[test]
 fn truncated_obj() {
-    let d = dir("truncated");
+    let d = out_dir("truncated");
     std::fs::write(d.join("t.obj"), "v 0 0 0\nv 1 0 0\nv 0 1").unwrap();
     let p = scene_with(&d, "obj = \"t.obj\"");
-    fails(
+    refused(
         &["render", s(&p), "-o", s(&d.join("o.png"))],
         &["scene.toml", "t.obj", "expected"],
     );
@@ -80,10 +51,10 @@ fn truncated_obj() {
 
 #[test]
 fn obj_faces_index_missing_vertices() {
-    let d = dir("badindex");
+    let d = out_dir("badindex");
     std::fs::write(d.join("b.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
     let p = scene_with(&d, "obj = \"b.obj\"");
-    fails(
+    refused(
         &["render", s(&p), "-o", s(&d.join("o.png"))],
         &["b.obj:4", "expected"],
     );
@@ -91,14 +62,14 @@ fn obj_faces_index_missing_vertices() {
 
 #[test]
 fn toml_type_error_names_line_and_column() {
-    let d = dir("type");
+    let d = out_dir("type");
     let p = d.join("scene.toml");
     std::fs::write(
         &p,
         SCENE.replace("width = 8", "width = \"eight\"") + "[[mesh]]\ngenerator = \"plane\"\n",
     )
     .unwrap();
-    fails(
+    refused(
         &["render", s(&p)],
         &["scene.toml:4:9", "invalid type", "expected u32"],
     );
@@ -106,10 +77,10 @@ fn toml_type_error_names_line_and_column() {
 
 #[test]
 fn output_in_a_missing_folder() {
-    let d = dir("outmissing");
+    let d = out_dir("outmissing");
     let p = scene_with(&d, "generator = \"plane\"");
     let o = d.join("nowhere").join("o.png");
-    fails(
+    refused(
         &["render", s(&p), "-q", "-o", s(&o)],
         &[
             "nowhere",
@@ -122,18 +93,18 @@ fn output_in_a_missing_folder() {
 
 #[test]
 fn failed_render_leaves_existing_image_alone() {
-    let d = dir("keep");
+    let d = out_dir("keep");
     let o = d.join("o.png");
     std::fs::write(&o, b"previous image").unwrap();
     // A scene error, a bad value, and an encoder refusal (unknown format, also existing).
     let bad = d.join("bad.toml");
     std::fs::write(&bad, "[camera\n").unwrap();
-    fails(&["render", s(&bad), "-o", s(&o)], &["bad.toml:1:"]);
+    refused(&["render", s(&bad), "-o", s(&o)], &["bad.toml:1:"]);
     let p = scene_with(&d, "generator = \"plane\"");
-    fails(&["render", s(&p), "-o", s(&o), "--spp", "0"], &["--spp 0"]);
+    refused(&["render", s(&p), "-o", s(&o), "--spp", "0"], &["--spp 0"]);
     let j = d.join("o.jpg");
     std::fs::write(&j, b"previous jpg").unwrap();
-    fails(
+    refused(
         &["render", s(&p), "-q", "-o", s(&j)],
         &[
             "unknown image format",
@@ -155,13 +126,13 @@ fn failed_render_leaves_existing_image_alone() {
 
 #[test]
 fn resolution_too_large_names_the_limit() {
-    let d = dir("huge");
+    let d = out_dir("huge");
     let p = scene_with(&d, "generator = \"plane\"");
-    fails(
+    refused(
         &["render", s(&p), "--width", "65536", "--height", "65536"],
         &["268435456"],
     );
-    fails(
+    refused(
         &["render", s(&p), "--width", "70000"],
         &["--width 70000", "65536"],
     );
@@ -173,45 +144,45 @@ fn resolution_too_large_names_the_limit() {
             + "[[mesh]]\ngenerator = \"plane\"\n",
     )
     .unwrap();
-    fails(&["render", s(&f)], &["big.toml:", "268435456"]);
+    refused(&["render", s(&f)], &["big.toml:", "268435456"]);
 }
 
 #[test]
 fn bad_cli_values() {
-    let d = dir("values");
+    let d = out_dir("values");
     let p = scene_with(&d, "generator = \"plane\"");
     let o = d.join("o.png");
     let (p, o) = (s(&p), s(&o));
-    fails(
+    refused(
         &["render", p, "-o", o, "--samples", "0"],
         &["--samples 0", "expected"],
     );
-    fails(
+    refused(
         &["render", p, "-o", o, "--spp", "0"],
         &["--spp 0", "expected"],
     );
-    fails(
+    refused(
         &["render", p, "-o", o, "--threads", "0"],
         &["--threads 0", "expected"],
     );
-    fails(
+    refused(
         &["render", p, "-o", o, "--method", "fast"],
         &["fast", "rob"],
     );
-    fails(
+    refused(
         &["render", p, "-o", o, "--shadows", "soft"],
         &["soft", "analytic"],
     );
-    fails(
+    refused(
         &["render", p, "-o", o, "--sampling", "sobol"],
         &["sobol", "stratified"],
     );
-    fails(&["render", p, "-o", o, "--samples", "-3"], &["-3"]);
-    fails(
+    refused(&["render", p, "-o", o, "--samples", "-3"], &["-3"]);
+    refused(
         &["render", p, "-o", o, "--exposure", "nan"],
         &["--exposure", "finite"],
     );
-    fails(&["stability", "--cases", "99"], &["--cases 99", "expected"]);
+    refused(&["stability", "--cases", "99"], &["--cases 99", "expected"]);
     assert!(!Path::new(o).exists());
 }
 
@@ -230,13 +201,13 @@ fn set_mode(p: &Path, m: u32) {
 /// its mode as they were, no temporary file.
 #[test]
 fn a_read_only_output_is_refused() {
-    let d = dir("readonly");
+    let d = out_dir("readonly");
     let p = scene_with(&d, "generator = \"plane\"");
     for name in ["o.png", "o.exr"] {
         let o = d.join(name);
         std::fs::write(&o, b"previous image").unwrap();
         set_mode(&o, 0o444);
-        fails(
+        refused(
             &["render", s(&p), "-q", "-o", s(&o)],
             &[name, "read-only", "expected a writable file or a new name"],
         );
@@ -255,17 +226,13 @@ fn a_read_only_output_is_refused() {
 /// overwrite by `cp` keeps it; a new one gets 0666 less the umask.
 #[test]
 fn a_replaced_output_keeps_its_mode() {
-    let d = dir("keepmode");
+    let d = out_dir("keepmode");
     let p = scene_with(&d, "generator = \"plane\"");
     for m in [0o600, 0o664, 0o640] {
         let o = d.join("o.png");
         std::fs::write(&o, b"previous image").unwrap();
         set_mode(&o, m);
-        let out = Command::new(env!("CARGO_BIN_EXE_penumbra"))
-            .args(["render", s(&p), "-q", "-o", s(&o)])
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{out:?}");
+        common::cli::succeeds(&["render", s(&p), "-q", "-o", s(&o)]);
         assert_ne!(std::fs::read(&o).unwrap(), b"previous image");
         assert_eq!(mode(&o), m, "mode {m:o} not kept");
     }

@@ -32,12 +32,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use common::cli::out_dir;
+
 use sha2::{Digest, Sha256};
 
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_penumbra"));
-    c.current_dir(common::repo())
-        .env_remove(penumbra::embree::CONFIG_ENV);
+    let mut c = common::cli::bin();
+    c.env_remove(penumbra::embree::CONFIG_ENV);
     c
 }
 
@@ -75,12 +76,6 @@ fn forced_isas() -> Vec<&'static str> {
         }
     }
     v
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("penumbra-golden-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn hex(bytes: &[u8]) -> String {

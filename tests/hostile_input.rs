@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::cli;
+use common::cli::s;
 
 const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 32\nheight = 24\n\
                      [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n";
@@ -25,43 +26,9 @@ fn one_triangle_scene(dir: &Path) -> PathBuf {
     scene
 }
 
+/// Runs penumbra with `args`, killed (and the test failed) after `deadline`.
 fn run(args: &[&str], deadline: Duration) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_penumbra"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if t.elapsed() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{args:?}: still running after {deadline:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// Exit 2 within `secs` seconds, with every needle on stderr and no panic.
-fn fails_fast(args: &[&str], secs: u64, needles: &[&str]) -> String {
-    let out = run(args, Duration::from_secs(secs));
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(2), "{args:?}: stderr:\n{err}");
-    assert!(!err.contains("panicked"), "{args:?}:\n{err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: stderr lacks `{n}`:\n{err}");
-    }
-    err
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    cli::run_within(cli::bin().args(args), deadline)
 }
 
 fn fifo(dir: &Path, name: &str) -> PathBuf {
@@ -77,12 +44,12 @@ fn fifos_and_devices_are_refused_at_once() {
     let out = d.path().join("out.png");
     // The scene itself.
     let f = fifo(d.path(), "scene.toml");
-    fails_fast(
+    cli::refused_within(
         &["render", s(&f), "-o", s(&out)],
         10,
         &["scene.toml", "a FIFO, not a regular file"],
     );
-    fails_fast(
+    cli::refused_within(
         &["render", "/dev/zero", "-o", s(&out)],
         10,
         &["a character device"],
@@ -91,7 +58,7 @@ fn fifos_and_devices_are_refused_at_once() {
     fifo(d.path(), "mesh.obj");
     let scene = d.path().join("obj.toml");
     std::fs::write(&scene, format!("{SCENE}[[mesh]]\nobj = \"mesh.obj\"\n")).unwrap();
-    fails_fast(
+    cli::refused_within(
         &["render", s(&scene), "-o", s(&out)],
         10,
         &["mesh.obj", "a FIFO"],
@@ -99,7 +66,7 @@ fn fifos_and_devices_are_refused_at_once() {
     // Probe points.
     let scene = one_triangle_scene(d.path());
     let pts = fifo(d.path(), "points.csv");
-    fails_fast(
+    cli::refused_within(
         &["probe", s(&scene), "--points", s(&pts)],
         10,
         &["points.csv", "a FIFO"],
@@ -133,7 +100,7 @@ fn thread_counts_are_bounded() {
         } else {
             args.extend(["--points", s(&scene)]);
         }
-        fails_fast(&args, 10, &["--threads 100000", "from 1 to 1024"]);
+        cli::refused_within(&args, 10, &["--threads 100000", "from 1 to 1024"]);
     }
     let help = run(&["render", "--help"], Duration::from_secs(10));
     let help = String::from_utf8_lossy(&help.stdout);
@@ -151,7 +118,7 @@ fn a_bad_output_path_fails_before_any_work() {
     let tiff = d.path().join("out.tiff");
     let mut a = vec!["render", s(&scene), "-o", s(&tiff)];
     a.extend(slow);
-    fails_fast(
+    cli::refused_within(
         &a,
         5,
         &["out.tiff", "expected a path ending in .png or .exr"],
@@ -159,7 +126,7 @@ fn a_bad_output_path_fails_before_any_work() {
     let nodir = d.path().join("no/such/folder/out.png");
     let mut a = vec!["render", s(&scene), "-o", s(&nodir)];
     a.extend(slow);
-    fails_fast(&a, 5, &["does not exist"]);
+    cli::refused_within(&a, 5, &["does not exist"]);
     assert!(std::fs::read_dir(d.path())
         .unwrap()
         .all(|e| { !e.unwrap().file_name().to_string_lossy().ends_with(".tmp") }));
@@ -171,7 +138,7 @@ fn a_render_beyond_the_memory_limit_is_refused_up_front() {
     let d = tempfile::tempdir().unwrap();
     let scene = one_triangle_scene(d.path());
     let out = d.path().join("out.png");
-    fails_fast(
+    cli::refused_within(
         &[
             "render",
             s(&scene),

@@ -4,35 +4,20 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
+
+use common::cli::{refused, s};
 
 const SCENE: &str = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 16\nheight = 12\n";
 const TRI: &str = "[[mesh]]\ntriangles = [[[-2, -2, 0], [2, -2, 0], [0, 2, 0]]]\n";
 
+/// Exit code, stdout and stderr of penumbra run with `args`.
 fn penumbra(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_penumbra"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
+    let out = common::cli::run(args);
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
-}
-
-fn fails(args: &[&str], needles: &[&str]) {
-    let (code, _, err) = penumbra(args);
-    assert_eq!(code, Some(2), "{args:?}:\n{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: stderr lacks `{n}`:\n{err}");
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 #[test]
@@ -48,7 +33,7 @@ fn overflowing_values_are_refused_and_no_image_is_written() {
         "plain.toml",
         format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n{TRI}"),
     );
-    fails(
+    refused(
         &["render", s(&plain), "-o", s(&exr), "--exposure", "1024"],
         &["--exposure 1024", "from -64 to 64"],
     );
@@ -56,7 +41,7 @@ fn overflowing_values_are_refused_and_no_image_is_written() {
         "hot.toml",
         format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\nintensity = 1e308\n{TRI}"),
     );
-    fails(
+    refused(
         &["render", s(&hot), "-o", s(&exr)],
         // Refused by the loader, at the intensity's line.
         &["hot.toml:", "light 1", "intensity", "finite"],
@@ -65,13 +50,13 @@ fn overflowing_values_are_refused_and_no_image_is_written() {
         "amb.toml",
         format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n{TRI}[render]\nambient = [1e308, 0, 0]\n"),
     );
-    fails(&["render", s(&amb), "-o", s(&exr)], &["ambient", "finite"]);
+    refused(&["render", s(&amb), "-o", s(&exr)], &["ambient", "finite"]);
     // Large but finite: the products overflow f32 in the frame; refused at the write.
     let big = write(
         "big.toml",
         format!("{SCENE}[[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\nintensity = 1e37\n{TRI}"),
     );
-    fails(
+    refused(
         &["render", s(&big), "-o", s(&exr), "--exposure", "60"],
         &["pixels are not finite", "out.exr"],
     );
@@ -99,7 +84,7 @@ fn messages_name_the_real_cause() {
         "x,y,z,nx,ny,nz\n0,0,0,0,0,1e308\n0,0,0,1e308,1e308,0\n",
     )
     .unwrap();
-    fails(
+    refused(
         &["probe", s(&scene), "--points", s(&pts)],
         &["p.csv:2", "too large"],
     );
@@ -132,12 +117,12 @@ fn obj_index_errors_name_their_line() {
     let out = d.path().join("out.png");
     let obj = d.path().join("m.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nl 1 9\n").unwrap();
-    fails(
+    refused(
         &["render", s(&scene), "-o", s(&out)],
         &["m.obj:5", "vertex 9"],
     );
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n").unwrap();
-    fails(
+    refused(
         &["render", s(&scene), "-o", s(&out)],
         &["m.obj:4", "texture coordinate 1, but the file defines none"],
     );
@@ -165,7 +150,7 @@ fn extra_array_elements_are_errors_at_their_line() {
     ] {
         let p = d.path().join("scene.toml");
         std::fs::write(&p, text).unwrap();
-        fails(&["render", s(&p), "-o", s(&out)], &needles);
+        refused(&["render", s(&p), "-o", s(&out)], &needles);
     }
 }
 
@@ -300,7 +285,7 @@ fn far_meshes_name_the_real_cause() {
 /// 5-8% too bright.
 #[test]
 fn lights_reaching_beyond_the_geometry_are_refused_and_within_it_are_right() {
-    use common::cli::{out_dir, refused, s as p, succeeds};
+    use common::cli::{out_dir, s as p, succeeds};
     let d = out_dir("reach");
     let scene = |half: &str| {
         let f = d.join(format!("l{half}.toml"));
@@ -369,7 +354,7 @@ fn scaling_takes_its_advertised_range() {
     assert_eq!(blocks_triangles(12), 12);
     assert_eq!(blocks_triangles(1_080_000), 1_080_000);
     for t in ["11", "20000001"] {
-        fails(
+        refused(
             &["scaling", "--triangles", t],
             &[
                 &format!("--triangles {t}"),

@@ -3,17 +3,12 @@
 
 mod common;
 
-use std::process::Command;
-
 use penumbra::lab::stats::CSV_HEADER;
 
 const PREFIX: &str = "method,resolution,build_s,select_s,clip_s,shadow_s,tested_per_px,selected_per_px,intersecting_per_px,bytes,ratio_to_rob";
 
 fn penumbra(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_penumbra"))
-        .args(args)
-        .output()
-        .expect("run penumbra")
+    common::cli::run(args)
 }
 
 #[test]
