@@ -359,16 +359,13 @@ fn glossy_tubes_sampled_falls_toward_analytic() {
 /// the tube), on both sides: visible fraction 1 analytic, and regular sampling at N = 16
 /// within 1e-6 of it (every ray reaches the light).
 ///
-/// Known to fail: the floor, stored in f32 relative to the scene's centre (z = 0.9 here),
-/// lies at z = 2.38e-8, and a face receiver whose surface point is 5.8e-8 above it is
-/// lifted along its down-facing normal and rounded to the f32 grid (6e-8 apart at 0.9)
-/// onto the floor's plane, where the analytic clipper (the brute-force one too) sees the
-/// floor hide all but 7e-7 of the light and Embree's ray, leaving the plane, sees it all.
-/// The receiver must be kept clear of every surface, not only its own (a free-space check
-/// of the lift from the surface point, or a lift along the camera ray toward the eye that
-/// survives the f32 rounding).
+/// The floor, stored in f32 relative to the scene's centre (z = 0.9 here), lies at
+/// z = 2.38e-8; a lift along the face's down-facing normal, rounded to the f32 grid (6e-8
+/// apart at 0.9), put a face receiver whose surface point is 5.8e-8 above it onto the
+/// floor's plane, where the clipper saw the floor hide all but 7e-7 of the light and
+/// Embree's ray saw it all. The lift goes back along the camera ray instead
+/// (`render::primary::lift`).
 #[test]
-#[ignore = "known defect: a receiver at a crease between two meshes can be lifted onto the other mesh"]
 fn receivers_at_a_crease_between_two_meshes_stay_above_both() {
     let text = "[camera]\neye = [0, -5, 2]\nlook_at = [0.0, 0.0, 0.0]\nfov_deg = 0.00002\n\
                 width = 64\nheight = 64\n\

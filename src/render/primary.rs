@@ -58,6 +58,42 @@ pub fn hit_offset(mag: DVec3, rel: DVec3, origin: DVec3, ng: DVec3, scene_size: 
     ng.abs().dot(e)
 }
 
+/// Along the camera ray, the receiver's lift is at least this many f32 ulps of the point's
+/// largest coordinate: enough that the rounding to Embree's f32 origin (half an ulp an
+/// axis) cannot carry it back onto a surface the ray met at a crease (see [`lift`]).
+const RAY_LIFT_ULPS: f64 = 8.0;
+
+/// Along the camera ray, the lift is at most this many times its base length; at grazing
+/// views the rest of the clearance is taken along the normal (see [`lift`]).
+const MAX_RAY_LIFT: f64 = 64.0;
+
+/// The displacement that turns the surface point `rel` (relative to the scene origin) into
+/// its receiver: back along the camera ray `dir` toward the eye, far enough that the point
+/// clears its own plane by `d` (the [`hit_offset`] bound, along the viewer-facing
+/// geometric normal `ng`) and lies at least [`RAY_LIFT_ULPS`] f32 ulps of its coordinates
+/// from the surface point.
+///
+/// Why along the ray and not the normal: the camera ray met nothing before the surface
+/// point, so the points on it toward the eye lie in free space, on the viewer's side of
+/// every surface, where a lift along the normal at a crease (a face leaning over a floor
+/// that it stands sunk in) can cross the other surface: a point 6e-8 above the floor,
+/// lifted along a down-facing normal and rounded to f32, lands on or under it, where the
+/// analytic side sees the floor hide the light and Embree's rays, leaving the floor's plane,
+/// see it all. The ray's own direction moves the point within the pixel it was traced for.
+/// At grazing views (ray within 1/64 of the surface), d / cos would carry the point far
+/// along the ray: the lift there stops at [`MAX_RAY_LIFT`] times its base and takes the rest
+/// of `d` along `ng`, as before.
+pub fn lift(rel: DVec3, ng: DVec3, dir: DVec3, d: f64) -> DVec3 {
+    let w = -dir.normalize_or_zero();
+    let c = w.dot(ng);
+    if !(c > 0.0) || !d.is_finite() {
+        return d * ng;
+    }
+    let base = d.max(RAY_LIFT_ULPS * f32::EPSILON as f64 * rel.abs().max_element());
+    let t = (d / c).max(base).min(MAX_RAY_LIFT * base);
+    t * w + (d - t * c).max(0.0) * ng
+}
+
 /// How far a hit point may stray within its plane from where it belongs, for [`inset`]:
 /// the f32 rounding of Embree's copy of it (gamma(7) of f32 of its largest coordinate) and
 /// the analytic side's f64 term of [`hit_offset`].
@@ -360,7 +396,8 @@ pub fn trace_pixels(
                 }
                 let i = base + j;
                 let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
-                let x = origin + snap_f32(rel + hit_offset(mag, rel, origin, ng, size) * ng);
+                let d = hit_offset(mag, rel, origin, ng, size);
+                let x = origin + snap_f32(rel + lift(rel, ng, dirs[j], d));
                 let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
                     Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
                 } else {
@@ -412,5 +449,30 @@ mod tests {
         }
         let flat = [DVec3::ZERO, DVec3::X, 2.0 * DVec3::X];
         assert_eq!(barycentric(DVec3::X, flat), (1.0 / 3.0, 1.0 / 3.0));
+    }
+
+    /// The lift clears the receiver's own plane by at least `d`, whatever the view, and
+    /// moves along the ray toward the eye where the view is not grazing.
+    #[test]
+    fn lift_clears_the_plane_along_the_ray() {
+        let ng = DVec3::Z;
+        let d = 1e-6;
+        for dir in [
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::new(0.0, 0.9, -0.4),
+            DVec3::new(0.0, 1.0, -1e-3),
+            DVec3::new(0.3, 1.0, -1e-9),
+        ] {
+            let l = lift(DVec3::new(1.0, 2.0, 0.0), ng, dir, d);
+            assert!(l.dot(ng) >= d * (1.0 - 1e-12), "{dir}: {l}");
+            if -dir.normalize().z > 1.0 / 64.0 {
+                let w = -dir.normalize();
+                assert!(
+                    (l - l.dot(w) * w).length() < 1e-15,
+                    "{dir}: {l} off the ray"
+                );
+            }
+        }
+        assert_eq!(lift(DVec3::ONE, ng, DVec3::Z, d), d * ng);
     }
 }
