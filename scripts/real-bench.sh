@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The real-scene benchmark of issue 11, rerunnable: the five scenes of scenes/real/ (Sponza,
+# The real-scene benchmark, rerunnable: the five scenes of scenes/real/ (Sponza,
 # Sibenik, the conference room, the dragon, the F-16), whose meshes are read from
 # ../shared/meshes beside the repository (never committed; a scene whose mesh is missing is
 # skipped with a message). For each scene:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Shadow-ray throughput of two penumbra binaries, alternated in one run (issue 13: the cost
+# Shadow-ray throughput of two penumbra binaries, alternated in one run (the cost
 # of the receiver-exclusion filter and of ending rays short of the light), on the teapot grid
 # with sampled shadows, N = 16, all cores. Prints each run's M rays/s (wall) and the ratio
 # of the medians, second binary over first.

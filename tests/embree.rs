@@ -368,7 +368,7 @@ fn scene_keeps_device_alive() {
     drop(scene);
 }
 
-/// The receiver-exclusion filter (issue 13, item 1): a shadow ray made `excluding` a
+/// The receiver-exclusion filter: a shadow ray made `excluding` a
 /// triangle never hits that one, and still hits every other; the plain stream excludes
 /// nothing; keys number triangles across geometries.
 #[test]

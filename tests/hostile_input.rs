@@ -1,4 +1,4 @@
-//! Hostile and careless input (issue 13, items 5-7): non-regular files, an unbounded
+//! Hostile and careless input: non-regular files, an unbounded
 //! thread count, an output path that cannot be written. Each ends in exit 2 with a message
 //! naming the cause, within seconds, and no hang.
 
@@ -132,7 +132,7 @@ fn a_bad_output_path_fails_before_any_work() {
         .all(|e| { !e.unwrap().file_name().to_string_lossy().ends_with(".tmp") }));
 }
 
-/// A render whose estimate passes the memory limit is refused up front (item 4).
+/// A render whose estimate passes the memory limit is refused up front.
 #[test]
 fn a_render_beyond_the_memory_limit_is_refused_up_front() {
     let d = tempfile::tempdir().unwrap();
@@ -182,7 +182,7 @@ fn scene_and_old_image(dir: &Path, old: &Path) -> (PathBuf, Vec<u8>) {
 }
 
 /// A write past the file-size limit (SIGXFSZ, then EFBIG) fails with exit 2 naming the
-/// file and the cause, removes its temporary file and leaves the old image as it was (item 8).
+/// file and the cause, removes its temporary file and leaves the old image as it was.
 #[test]
 fn a_write_past_the_file_size_limit_leaves_no_temporary_file() {
     let d = tempfile::tempdir().unwrap();
@@ -302,7 +302,7 @@ fn signal_during_the_write(sig: &str, num: i32) {
 }
 
 /// SIGTERM while the image is being written removes the temporary file; the process dies of
-/// the signal (the shell's 143) and the old image is as it was (item 8).
+/// the signal (the shell's 143) and the old image is as it was.
 #[test]
 fn sigterm_during_the_write_leaves_no_temporary_file() {
     signal_during_the_write("TERM", 15);

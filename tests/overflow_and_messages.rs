@@ -1,5 +1,5 @@
-//! Issue 13, item 9 (finite inputs whose products overflow: refused before any work, and no
-//! non-finite pixel ever written) and the misleading messages (each names the real cause).
+//! Finite inputs whose products overflow (refused before any work, and no non-finite pixel
+//! ever written) and the misleading messages (each names the real cause).
 
 mod common;
 
@@ -128,7 +128,7 @@ fn obj_index_errors_name_their_line() {
     );
 }
 
-/// Item 10: extra array elements are an error at their line, not silently dropped.
+/// Extra array elements are an error at their line, not silently dropped.
 #[test]
 fn extra_array_elements_are_errors_at_their_line() {
     let d = tempfile::tempdir().unwrap();

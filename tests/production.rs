@@ -1,4 +1,4 @@
-//! Production layouts (issue 13, items 1-4): huge ground planes, far fixtures, lights
+//! Production layouts: huge ground planes, far fixtures, lights
 //! mounted on surfaces, concave creases, tiles. Each scene is written inline.
 
 use std::path::Path;
@@ -71,7 +71,7 @@ fn ground(size: f64, extra: &str) -> Scene {
     ))
 }
 
-/// Item 1: the receiver offset follows the hit point's own precision, not the scene's size:
+/// The receiver offset follows the hit point's own precision, not the scene's size:
 /// a ground plane grown from 6 to 1e6 units, or a dark light 1e6 away, changes no pixel
 /// that both scenes see, in any shadow mode.
 #[test]
@@ -93,7 +93,7 @@ fn a_huge_ground_plane_or_a_far_fixture_changes_nothing() {
     }
 }
 
-/// Item 1, Embree's side: a shadow ray leaving a triangle 1e6 across must not hit that
+/// Embree's side: a shadow ray leaving a triangle 1e6 across must not hit that
 /// triangle again (f32 error of 0.06 near the origin): the lit floor stays lit. The plane
 /// is tilted, so that its vertices' coordinates carry f32 error in every axis.
 #[test]
@@ -115,7 +115,7 @@ fn a_huge_triangle_does_not_shadow_itself() {
     );
 }
 
-/// Item 2: a light mounted on a surface (flush with a ceiling, lying in a floor, in a box
+/// A light mounted on a surface (flush with a ceiling, lying in a floor, in a box
 /// face) renders the same analytic and sampled, and sampled is not black.
 #[test]
 fn lights_mounted_on_surfaces_render_the_same_both_ways() {
@@ -151,7 +151,7 @@ fn lights_mounted_on_surfaces_render_the_same_both_ways() {
     }
 }
 
-/// Item 4: the image is byte-identical whatever the tiling, in every shadow mode and with
+/// The image is byte-identical whatever the tiling, in every shadow mode and with
 /// jittered subpixel samples (spp 3) or pieces of one row (spp 64).
 #[test]
 fn tiles_give_the_same_bytes() {
@@ -184,7 +184,7 @@ fn tiles_give_the_same_bytes() {
     }
 }
 
-/// Item 4: a request that cannot fit is refused before anything is allocated, naming the
+/// A request that cannot fit is refused before anything is allocated, naming the
 /// estimate and the limit.
 #[test]
 fn a_render_larger_than_memory_is_refused_up_front() {
@@ -208,7 +208,7 @@ fn a_render_larger_than_memory_is_refused_up_front() {
     );
 }
 
-/// Item 3: at a concave crease where the floor's edge meets a wall (the Cornell box's
+/// At a concave crease where the floor's edge meets a wall (the Cornell box's
 /// floor and walls, coordinates as in its OBJ), both methods see the same receiver, so no
 /// floor receiver is dark in analytic and lit in sampled, and sampled converges there as N
 /// grows. Before, receivers a hair behind the wall in f64 rounded to its front in f32.
