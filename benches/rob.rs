@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the ray-oriented buffer: its build, the cylindrical
-//! scan-conversion of seed section 3.3.4 (`Rob::build`, and `SpanPlan::new` alone, the
+//! scan-conversion of the paper's section 3.3.4 (`Rob::build`, and `SpanPlan::new` alone, the
 //! spans without the cells), and its query, the shadowing algorithm of section 3.3.5
 //! (`visible_coherent` and `visible` over rows of neighbouring receivers).
 //!
@@ -24,7 +24,7 @@ use penumbra::visibility::{Occluders, QueryCounters};
 /// Receivers per row, and rows.
 const ROW: usize = 96;
 
-/// The buffer resolutions benchmarked: the shipped scenes' and the seed's finest.
+/// The buffer resolutions benchmarked: the shipped scenes' and the paper's finest.
 const RESOLUTIONS: [(u32, u32); 2] = [(360, 25), (720, 50)];
 
 /// The shipped scene's light, its occluders, and the receivers in rows of `ROW`.

@@ -1,7 +1,10 @@
 //! penumbra: exact soft shadows from linear light sources (tubes, strip lights, light
 //! bars), cross-checked against Embree point sampling.
 //!
-//! The analytic side is the ray-oriented buffer of Tanaka and Takahashi (`rob`), which
+//! The analytic side is the ray-oriented buffer of T. Tanaka and T. Takahashi, "Fast
+//! Shadowing Algorithm for Linear Light Sources" (Computer Graphics Forum 14(3), 1995),
+//! cited in these docs as "the paper" (`rob`; docs/light-model.md states the light model
+//! both sides implement), which
 //! computes, for every receiver point, the exact set of visible light segments; the closed
 //! forms of `light` integrate the irradiance over that set. The conventional side
 //! (`shadows::sampled`) samples the light with point lights and traces one Embree shadow
@@ -45,7 +48,7 @@
 //! }
 //! ```
 //!
-//! The measurement lab (the stability cases, the seed's comparison `stats`, the compare
+//! The measurement lab (the stability cases, the paper's comparison `stats`, the compare
 //! report with its plots and HTML) lives beside the core in `lab`, behind the cargo feature
 //! `lab` (on by default, needed by the binary).
 #![warn(missing_docs)]

@@ -38,7 +38,7 @@ enum Command {
     /// Buffer build time and memory against triangle count (random blocks scaled from
     /// 10^4 to 10^6 triangles, analytic render at 640x480), with the log-log slope.
     Scaling(ScalingArgs),
-    /// The seed's comparison: the ray-oriented buffer against the light buffer, the 3D
+    /// The paper's comparison: the ray-oriented buffer against the light buffer, the 3D
     /// grid and their combination, on the same receivers (a table, or CSV with --csv).
     Stats(StatsArgs),
     /// Run the stiff and extreme cases (README, "Numerical stability") against their independent

@@ -1,4 +1,4 @@
-//! Oracle tests of the conventional candidate-selection methods (seed section 3.2): the
+//! Oracle tests of the conventional candidate-selection methods (the paper's section 3.2): the
 //! light buffer, the 3D grid and their combination give the brute-force clipper's visible
 //! intervals at every resolution, and their selections actually select.
 

@@ -1,4 +1,4 @@
-//! The combination of the light buffer and the 3D grid (seed section 3.2): a receiver's
+//! The combination of the light buffer and the 3D grid (the paper's section 3.2): a receiver's
 //! candidates are the triangles present both in its sector's list and in the grid's
 //! gathering along its light triangle.
 //!

@@ -1,4 +1,4 @@
-//! The uniform 3D grid of the seed's section 3.2: g x g x g voxels over the bounding box of
+//! The uniform 3D grid of the paper's section 3.2: g x g x g voxels over the bounding box of
 //! the occluders and the light, each listing the triangles that touch it; a receiver's
 //! light triangle (P and the light ends (0,0,-1), (0,0,+1)) is scan-converted through the
 //! grid and the triangles of the voxels it touches are gathered, without duplicates.

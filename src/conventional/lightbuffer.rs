@@ -1,4 +1,4 @@
-//! The light buffer of Poulin and Amanatides (1990) for a linear light, as the seed uses it
+//! The light buffer of Poulin and Amanatides (1990) for a linear light, as the paper uses it
 //! in section 3.2: n sectors (infinite wedges 2 pi i / n <= theta < 2 pi (i + 1) / n around
 //! the light's axis, `visibility::frame::sector_of`), each listing the triangles whose
 //! theta range overlaps it.
@@ -12,7 +12,7 @@
 //! line is listed in every sector. So the receiver's sector lists every triangle that can
 //! hide any of the light.
 //!
-//! A fair optimisation, the argument of the seed's formula (1): every point of P's light
+//! A fair optimisation, the argument of the paper's formula (1): every point of P's light
 //! triangle is at distance <= r_P from the axis, and only P itself reaches r_P, whose
 //! image on the light is a single point. A triangle whose closest point to the axis is at
 //! r_min >= r_P therefore hides nothing, and since each list is sorted by r_min, the

@@ -1,5 +1,5 @@
-//! The conventional candidate-selection methods that the seed measures before introducing
-//! the ray-oriented buffer (seed section 3.2): the light buffer (sectors only), a uniform
+//! The conventional candidate-selection methods that the paper measures before introducing
+//! the ray-oriented buffer (the paper's section 3.2): the light buffer (sectors only), a uniform
 //! 3D grid through which each receiver's light triangle is scan-converted, and their
 //! combination (the triangles common to both lists).
 //!
@@ -15,7 +15,7 @@
 //! conservative, so their visible sets agree with `Brute`'s up to the order of
 //! subtraction (rounding).
 //!
-//! Each query runs in two phases, as the seed times them: candidate selection (gathering
+//! Each query runs in two phases, as the paper times them: candidate selection (gathering
 //! a deduplicated candidate list) and light clipping. `select_only` runs the first phase
 //! alone, so that a timing tool can take clipping as the difference.
 

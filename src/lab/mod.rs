@@ -1,5 +1,5 @@
 //! The measurement lab, beside the core and behind the cargo feature `lab` (on by default;
-//! the `penumbra` binary needs it): the seed's comparison of candidate-selection methods
+//! the `penumbra` binary needs it): the paper's comparison of candidate-selection methods
 //! (`stats`), the analytic-against-sampled comparison with its report, plots and HTML
 //! (`report`), and the stiff and extreme cases with their independent answers
 //! (`stability`). Everything here drives the core's one pipeline (`render::shadow_pass_with`

@@ -1,4 +1,4 @@
-//! The seed's comparison (sections 3.2 and 3.4): the ray-oriented buffer against the light
+//! The paper's comparison (sections 3.2 and 3.4): the ray-oriented buffer against the light
 //! buffer, the uniform 3D grid and their combination, measured on the same receivers.
 //!
 //! Work: the receivers of one primary pass (the scene's camera, one sample per pixel), every
@@ -8,7 +8,7 @@
 //! `build_s`, `select_s`, `clip_s` and `shadow_s`). Medians over `repeat` rounds; each round
 //! runs every method once, in turn, so that a drifting machine load hits all alike.
 //!
-//! Counters, per pixel (pixels of the image, hit or not, summed over lights, as the seed
+//! Counters, per pixel (pixels of the image, hit or not, summed over lights, as the paper
 //! counts them):
 //!
 //! - `tested`: candidates examined. The buffer: entries of the receiver's cell read with
@@ -16,7 +16,7 @@
 //!   (for `combined`, the triangles common to both lists). Brute: every triangle.
 //! - `selected`: candidates handed to the clipper. The buffer: entries that pass the five
 //!   formulas. The conventional methods have no fine rejection after gathering, so
-//!   `selected` = `tested` (the seed's Fig. 3.2 counts these as "candidate polygons").
+//!   `selected` = `tested` (the paper's Fig. 3.2 counts these as "candidate polygons").
 //! - `intersecting`: candidates whose clip returned a hidden interval of positive length,
 //!   i.e. that meet the receiver's light triangle (`QueryCounters::clipped`), counted until
 //!   the light is fully hidden and the query stops.
@@ -34,7 +34,7 @@ use crate::render::RenderError;
 use crate::scene::Scene;
 use crate::shadows::{Method, Selection, SelectionOptions};
 
-/// The CSV header (the first eleven columns are the seed's measures and the ratio).
+/// The CSV header (the first eleven columns are the paper's measures and the ratio).
 pub const CSV_HEADER: &str = "method,resolution,build_s,select_s,clip_s,shadow_s,tested_per_px,selected_per_px,intersecting_per_px,bytes,ratio_to_rob,max_abs_diff,max_rel_diff,agrees";
 
 /// Largest irradiance difference, relative to the reference's largest irradiance, at which
@@ -174,7 +174,7 @@ pub enum StatsError {
     Empty(&'static str),
 }
 
-/// The default sweep of a method, like the seed's figures: sectors 90 to 1440, bands 10 to
+/// The default sweep of a method, like the paper's figures: sectors 90 to 1440, bands 10 to
 /// 100, grids 10^3 to 100^3.
 pub fn default_sweep(a: Selection) -> Vec<Run> {
     match a {

@@ -1,11 +1,11 @@
-//! The ray-oriented buffer's storage: sections and cells (seed section 3.3.1) holding, per
+//! The ray-oriented buffer's storage: sections and cells (the paper's section 3.3.1) holding, per
 //! span, the five bounds of its shadow volume (section 3.3.2).
 //!
 //! Frame and angles: `visibility::frame`. The buffer has n sectors (theta) x m bands
 //! (phi/psi); cell (i, j), sector * m + band, is section (i, j) and lists the spans (a
 //! piece restricted to sector i) that may reach it. Each entry holds the span's bounds
 //! r_min, theta_min, theta_max, phi_max and psi_max, stored as f32 rounded outward (r_min
-//! and theta_min down, the rest up), and its piece: 24 bytes instead of the seed's 7 words,
+//! and theta_min down, the rest up), and its piece: 24 bytes instead of the paper's 7 words,
 //! as the list is an offset range (`cell_start`) and the bounds are f32. phi_max and psi_max
 //! are stored as their haversines `(1 - cos) / 2`, which order points as the angles do and
 //! cost no atan2; the bands are uniform in them. Each cell's entries are sorted by r_min
@@ -47,7 +47,7 @@ pub struct Rob {
     pub(super) stats: BuildStats,
 }
 
-/// The first phase of a build (seed Fig. 3.9 up to the spans): the light's pieces and every
+/// The first phase of a build (the paper's Fig. 3.9 up to the spans): the light's pieces and every
 /// span with its bounds and band range, sorted by (sector, r_min, piece), with the entry
 /// count of every cell. The cells themselves, 24 bytes an entry and most of a buffer's
 /// memory, are laid out from it for any contiguous range of sectors (`cells`), so that a
@@ -180,7 +180,7 @@ pub(super) fn cell_index(theta: f64, hav_phi: f64, n: u32, m: u32) -> u32 {
 }
 
 /// The band a query point reads, from its `hav(phi)` u: `min(m, floor(m u) + 1)` in the
-/// seed's 1-based numbering (with u in place of phi / pi), returned 0-based. Its band
+/// paper's 1-based numbering (with u in place of phi / pi), returned 0-based. Its band
 /// region holds the point's whole light triangle.
 #[inline]
 pub fn band_of(u: f64, m: u32) -> u32 {

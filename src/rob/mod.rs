@@ -1,8 +1,8 @@
-//! The ray-oriented buffer for linear light sources (seed chapter 3), made exact: a
+//! The ray-oriented buffer for linear light sources (the paper's chapter 3), made exact: a
 //! candidate selection on top of `visibility` (the light's frame, the light-plane clip, the
 //! visible-interval set and the on-axis cases, which it shares with every method).
 //!
-//! One file a section of the seed:
+//! One file a section of the paper:
 //! - `pieces`: the preconversion of triangles into trapezia and their bounds (3.3.3);
 //! - `cells`: the storage, sections and cells holding each span's five bounds (3.3.1, 3.3.2);
 //! - `scan_conversion`: the build, the cylindrical scan-conversion (3.3.4);

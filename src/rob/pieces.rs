@@ -1,9 +1,9 @@
-//! Preconversion of polygons into trapezia (seed section 3.3.3) and their bounds.
+//! Preconversion of polygons into trapezia (the paper's section 3.3.3) and their bounds.
 //!
 //! Frame: the light's (`visibility::frame`). A triangle is cut by the half-planes through the axis
 //! and each of its vertices, so that between two consecutive vertex angles exactly two
 //! edges bound each piece: the light plane at any theta inside meets the piece in one
-//! segment between those two edges. The seed does not handle triangles that the light's
+//! segment between those two edges. The paper does not handle triangles that the light's
 //! line passes through; here they are first fanned into sub-triangles around the point O
 //! where the line meets them, each with O as a vertex on the axis (its "edge" is the single
 //! point O), so that every piece spans less than pi in theta.

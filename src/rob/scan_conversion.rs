@@ -1,4 +1,4 @@
-//! Building the ray-oriented buffer: the cylindrical scan-conversion of seed section 3.3.4
+//! Building the ray-oriented buffer: the cylindrical scan-conversion of the paper's section 3.3.4
 //! (Fig. 3.9).
 //!
 //! Per triangle: back-face culling where it is valid (`Occluders::in_frame`), the mapping

@@ -1,4 +1,4 @@
-//! Querying the ray-oriented buffer: the shadowing algorithm of seed section 3.3.5
+//! Querying the ray-oriented buffer: the shadowing algorithm of the paper's section 3.3.5
 //! (Fig. 3.10).
 //!
 //! A receiver P is mapped into the light's frame, to (r_P, theta_P, z_P) and the haversines
@@ -257,7 +257,7 @@ fn clip_piece(lp: &LightPlane, pc: &Piece) -> Option<[f64; 2]> {
     lp.hidden(q0, q1)
 }
 
-/// The five formulas of seed section 3.3.2 for one receiver P, in f32: an entry can shadow
+/// The five formulas of the paper's section 3.3.2 for one receiver P, in f32: an entry can shadow
 /// P only if (1) r_min < r_P, (2) phi_P <= phi_max, (3) psi_P <= psi_max, (4) theta_min <=
 /// theta_P and (5) theta_P <= theta_max. phi and psi are compared through their haversines,
 /// which order as the angles do (`visibility::frame`) and are what the entries store.

@@ -1,6 +1,6 @@
 //! Where the light's axis line meets the geometry: how a triangle meets it (the axis
 //! crossings answer receivers on the axis, and edge-on triangles cast no shadow), how close
-//! a segment comes to it, and the visible set of a receiver on the axis itself (seed
+//! a segment comes to it, and the visible set of a receiver on the axis itself (the paper's
 //! section 3.3.1 leaves theta undefined there).
 //!
 //! Frame: the light's (`frame`), light from z = -1 to z = +1 on the z axis. Convention for

@@ -50,7 +50,7 @@ pub struct QueryCounters {
     /// Candidates whose projection actually hid part of the still visible light.
     pub hid: u64,
     /// Candidates whose clip returned a hidden interval of positive length: the candidate
-    /// meets the receiver's light triangle (the seed's "actually intersected the light
+    /// meets the receiver's light triangle (the paper's "actually intersected the light
     /// triangle"), whether or not that part of the light was still visible. Counted up to
     /// the point where the light is fully hidden and the query stops.
     pub clipped: u64,

@@ -1,4 +1,4 @@
-//! The light's frame and the cylindrical coordinates in it (seed section 3.3.1), shared by
+//! The light's frame and the cylindrical coordinates in it (the paper's section 3.3.1), shared by
 //! every shadow method.
 //!
 //! Frame: light centre at the origin, axis on +z, half-length 1, so the light runs from
@@ -14,7 +14,7 @@
 //!
 //! The methods never need the angles themselves, only their order: they work with the
 //! haversines `hav(phi) = (1 - cos phi) / 2 = sin^2(phi / 2)` and `hav(psi)` in [0, 1]
-//! (the buffer's band coordinates, seed section 3.3.1, uniform in them), increasing in the
+//! (the buffer's band coordinates, the paper's section 3.3.1, uniform in them), increasing in the
 //! angles, computed with a square root and a division instead of an atan2 (see
 //! `haversine`). Since `hav(pi - psi) = 1 - hav(psi)`, `phi + psi >= pi` reads
 //! `hav(phi) + hav(psi) >= 1`.

@@ -1,4 +1,4 @@
-//! The set of visible light intervals (seed section 3.3.5, "remove segments covered by the
+//! The set of visible light intervals (the paper's section 3.3.5, "remove segments covered by the
 //! projection"): a sorted list of disjoint intervals of frame z in [-1, 1], from which each
 //! occluder's hidden interval is removed, with the sliver rule that closes the rounding
 //! gaps between occluders sharing an edge.

@@ -1,4 +1,4 @@
-//! The light plane of a receiver and the light clip of one occluding segment (seed
+//! The light plane of a receiver and the light clip of one occluding segment (the paper's
 //! sections 3.1 and 3.3.5, "calculate intersection ... project the intersection onto the
 //! linear light"): the part of the light that one segment hides from a receiver.
 //!

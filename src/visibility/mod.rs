@@ -1,5 +1,5 @@
 //! What every shadow method shares: the exact visible set of a linear light from a
-//! receiver (seed sections 3.1 and 3.3.1), whatever structure selects the candidate
+//! receiver (the paper's sections 3.1 and 3.3.1), whatever structure selects the candidate
 //! occluders. The ray-oriented buffer (`rob`) and the conventional methods
 //! (`conventional`) are candidate selections built on this module; neither imports the
 //! other, and this module imports neither.

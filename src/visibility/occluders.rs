@@ -1,6 +1,6 @@
 //! The occluders as the analytic side sees them: every scene triangle, converted exactly
 //! from the f32 that Embree holds to f64, in one light's frame, with the back-face culling
-//! decision of the cylindrical scan-conversion (seed Fig. 3.9, first step).
+//! decision of the cylindrical scan-conversion (the paper's Fig. 3.9, first step).
 
 use glam::DVec3;
 
