@@ -41,7 +41,7 @@ enum Command {
     /// The paper's comparison: the ray-oriented buffer against the light buffer, the 3D
     /// grid and their combination, on the same receivers (a table, or CSV with --csv).
     Stats(StatsArgs),
-    /// Run the stiff and extreme cases (README, "Numerical stability") against their independent
+    /// Run the stiff and extreme cases (docs/results.md, "Numerical stability") against their independent
     /// answers: a table on stdout, CSV in --out; exit 2 if a case fails.
     Stability(StabilityArgs),
 }

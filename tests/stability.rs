@@ -1,4 +1,4 @@
-//! One test per case of the stiff and extreme case list (README, "Numerical stability"). Each case
+//! One test per case of the stiff and extreme case list (docs/results.md, "Numerical stability"). Each case
 //! lives in `penumbra::lab::stability` (shared with `penumbra stability`), where every
 //! comparison states its independent answer and the arithmetic behind its tolerance; here
 //! each case is asserted: no NaN, no infinity, no panic, every error within tolerance.

@@ -1,5 +1,5 @@
 //! Numerical stability on stiff and extreme cases: the cases of the project's case list
-//! (`README, "Numerical stability"`), each run against an independent answer (a closed form, a
+//! (`docs/results.md, "Numerical stability"`), each run against an independent answer (a closed form, a
 //! quadrature in the angle variable, the brute-force clipper, or Embree point sampling at
 //! large N). The tests (`tests/stability.rs`) assert every case; `penumbra stability`
 //! prints the same runs as a table.
