@@ -57,23 +57,39 @@
 // is NaN, so a non-finite value takes the rejecting branch instead of slipping through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod conventional;
-pub mod embree;
+// The documented face: the modules a renderer's user reaches into, and the re-exports
+// below. The others are the house (the buffer, the conventional methods, the shared
+// visibility geometry, the Embree wrapper, files, limits, the machine, the CLI's stdio):
+// public so that the tests, the benches and the binary can reach them, hidden from the
+// documentation because they are not a promise to a library user.
 pub mod error;
-pub mod files;
 #[cfg(feature = "lab")]
 pub mod lab;
 pub mod light;
-pub mod limits;
-pub mod machine;
 pub mod probe;
 pub mod render;
-pub mod rng;
-pub mod rob;
 pub mod scene;
 pub mod shadows;
+
+#[doc(hidden)]
+pub mod conventional;
+#[doc(hidden)]
+pub mod embree;
+#[doc(hidden)]
+pub mod files;
+#[doc(hidden)]
+pub mod limits;
+#[doc(hidden)]
+pub mod machine;
+#[doc(hidden)]
+pub mod rng;
+#[doc(hidden)]
+pub mod rob;
+#[doc(hidden)]
 pub mod specular;
+#[doc(hidden)]
 pub mod stdio;
+#[doc(hidden)]
 pub mod visibility;
 
 pub use error::{Error, Result};

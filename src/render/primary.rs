@@ -61,11 +61,11 @@ pub fn hit_offset(mag: DVec3, rel: DVec3, origin: DVec3, ng: DVec3, scene_size: 
 /// Along the camera ray, the receiver's lift is at least this many f32 ulps of the point's
 /// largest coordinate: enough that the rounding to Embree's f32 origin (half an ulp an
 /// axis) cannot carry it back onto a surface the ray met at a crease (see [`lift`]).
-const RAY_LIFT_ULPS: f64 = 8.0;
+pub const RAY_LIFT_ULPS: f64 = 8.0;
 
 /// Along the camera ray, the lift is at most this many times its base length; at grazing
 /// views the rest of the clearance is taken along the normal (see [`lift`]).
-const MAX_RAY_LIFT: f64 = 64.0;
+pub const MAX_RAY_LIFT: f64 = 64.0;
 
 /// The displacement that turns the surface point `rel` (relative to the scene origin) into
 /// its receiver: back along the camera ray `dir` toward the eye, far enough that the point

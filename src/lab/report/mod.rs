@@ -25,7 +25,7 @@ pub use error::ReportError;
 pub use table::{diff_name, image_name, row, to_csv, to_json, Cell, COLUMNS};
 
 /// The template of `penumbra compare`'s progress bar (indicatif's syntax), one bar per stage
-/// of [`compare`]: the stage, the bar, the runs done of the stage's total, the time
+/// of [`compare()`]: the stage, the bar, the runs done of the stage's total, the time
 /// elapsed in the stage and the estimated time left.
 pub const PROGRESS_TEMPLATE: &str =
     "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} elapsed, ETA {eta}";
