@@ -69,6 +69,24 @@ pub enum LightError {
         /// The largest length accepted.
         max: f64,
     },
+    /// The light reaches too far against the meshes' size for the receiver offset
+    /// ([`MAX_REACH_OVER_EXTENT`]).
+    #[error(
+        "light (length {length:e}) reaches {ratio:.3e} times the meshes' extent ({extent:.3e} \
+         across): expected lights within {max:e} times it, where the receiver offset \
+         (1.1e-13 of the scene's size) stays below 1.1e-6 of the geometry; shorten the light \
+         or bring it nearer"
+    )]
+    Reach {
+        /// |b - a|.
+        length: f64,
+        /// The diagonal of the box around the meshes and the light, over the meshes' own.
+        ratio: f64,
+        /// The meshes' diagonal.
+        extent: f64,
+        /// The largest ratio accepted.
+        max: f64,
+    },
     /// Negative intensity or colour.
     #[error("light has a negative {what}: expected a value >= 0")]
     Negative {
@@ -211,9 +229,9 @@ impl LinearLight {
 
     /// The diagonal of the box around the geometry's box `[lo, hi]` and this light, over the
     /// geometry's own diagonal: at most [`MAX_REACH_OVER_EXTENT`] for a scene the shadow
-    /// methods resolve. `Ok` with the ratio, or `Err` with it; a geometry of no extent (or
-    /// none) bounds nothing and gives `Ok(0)`.
-    pub fn check_reach(&self, lo: DVec3, hi: DVec3) -> Result<f64, f64> {
+    /// methods resolve. `Ok` with the ratio, or [`LightError::Reach`]; a geometry of no
+    /// extent (or none) bounds nothing and gives `Ok(0)`.
+    pub fn check_reach(&self, lo: DVec3, hi: DVec3) -> Result<f64, LightError> {
         let extent = (hi - lo).length();
         if !(extent > 0.0) || !extent.is_finite() {
             return Ok(0.0);
@@ -223,7 +241,12 @@ impl LinearLight {
         if ratio <= MAX_REACH_OVER_EXTENT {
             Ok(ratio)
         } else {
-            Err(ratio)
+            Err(LightError::Reach {
+                length: self.length(),
+                ratio,
+                extent,
+                max: MAX_REACH_OVER_EXTENT,
+            })
         }
     }
 

@@ -72,20 +72,12 @@ pub enum RenderError {
     Overflow(String),
     /// A light reaches too far against the size of the meshes for the shadow methods'
     /// rounding margin ([`crate::light::MAX_REACH_OVER_EXTENT`]).
-    #[error(
-        "light {light} reaches {ratio:.3e} times the meshes' extent ({extent:.3e} across): \
-         expected lights within {max:e} times it, where the receiver offset (1.1e-13 of the \
-         scene's size) stays below 1.1e-6 of the geometry; shorten the light or bring it nearer"
-    )]
+    #[error("light {light}: {source}")]
     Reach {
         /// The light, from 1.
         light: usize,
-        /// The scene's size with that light over the meshes' diagonal.
-        ratio: f64,
-        /// The meshes' diagonal.
-        extent: f64,
-        /// The largest ratio accepted.
-        max: f64,
+        /// [`crate::light::LightError::Reach`].
+        source: crate::light::LightError,
     },
     /// The render would not fit in memory (estimated before allocating).
     #[error(transparent)]
@@ -242,12 +234,10 @@ pub fn check_range(scene: &Scene) -> Result<(), RenderError> {
     }
     let (lo, hi) = scene.mesh_bounds();
     for (i, l) in scene.lights.iter().enumerate() {
-        if let Err(ratio) = l.check_reach(lo, hi) {
+        if let Err(source) = l.check_reach(lo, hi) {
             return Err(RenderError::Reach {
                 light: i + 1,
-                ratio,
-                extent: (hi - lo).length(),
-                max: crate::light::MAX_REACH_OVER_EXTENT,
+                source,
             });
         }
     }

@@ -26,7 +26,8 @@ pub(super) fn light(
             }
             LightError::ZeroLength { .. }
             | LightError::TooShort { .. }
-            | LightError::TooLong { .. } => l.b.span(),
+            | LightError::TooLong { .. }
+            | LightError::Reach { .. } => l.b.span(),
         };
         cx.err(Some(span), Some(ctx.clone()), ErrorKind::Light(e))
     })?;

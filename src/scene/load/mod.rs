@@ -196,20 +196,9 @@ pub fn load_str_with_report(
     );
     // Caught here with the line, as the renderer would refuse the scene without one.
     for (i, (light, d)) in lights.iter().zip(&desc.light).enumerate() {
-        if let Err(ratio) = light.check_reach(lo, hi) {
-            return Err(cx.invalid(
-                d.get_ref().b.span(),
-                &format!("light {}", i + 1),
-                format!(
-                    "the light (length {:e}) reaches {ratio:.3e} times the meshes' extent \
-                     ({:.3e} across): expected lights within {:e} times it, where the receiver \
-                     offset (1.1e-13 of the scene's size) stays below 1.1e-6 of the geometry; \
-                     shorten the light or bring it nearer",
-                    light.length(),
-                    (hi - lo).length(),
-                    crate::light::MAX_REACH_OVER_EXTENT
-                ),
-            ));
+        if let Err(e) = light.check_reach(lo, hi) {
+            let ctx = format!("light {}", i + 1);
+            return Err(cx.err(Some(d.get_ref().b.span()), Some(ctx), ErrorKind::Light(e)));
         }
     }
     let origin = if lo.is_finite() && hi.is_finite() {
