@@ -280,8 +280,26 @@ struct RenderArgs {
     /// whose estimate passes the limit is refused before any work.
     #[arg(long)]
     max_memory: Option<f64>,
+    /// Passes (AOVs) to write beside the image, as named layers of the EXR output
+    /// (`-o` must end in .exr): irradiance and visible (one channel a light,
+    /// `irradiance.light0`, ...), position and normal (X, Y, Z), albedo (R, G, B), coverage
+    /// (A), comma-separated, or `all`. The image's own channels are the same either way.
+    #[arg(long, value_delimiter = ',', value_parser = aov_name)]
+    aov: Vec<String>,
     #[command(flatten)]
     run: RunArgs,
+}
+
+/// One `--aov` value: a pass name or `all`.
+fn aov_name(s: &str) -> Result<String, String> {
+    if s == "all" || render::passes::PASS_NAMES.contains(&s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "unknown pass `{s}`: expected all or {}",
+            render::passes::PASS_NAMES.join(", ")
+        ))
+    }
 }
 
 #[derive(Args)]
@@ -407,6 +425,17 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     threads(a.run.threads)?;
     // The output's format and folder are checked before any work, not after the render.
     render::output::check_path(&a.output)?;
+    let aovs: Vec<&str> = if a.aov.iter().any(|n| n == "all") {
+        render::passes::PASS_NAMES.to_vec()
+    } else {
+        a.aov.iter().map(String::as_str).collect()
+    };
+    let exr = a.output.extension().and_then(|e| e.to_str());
+    anyhow::ensure!(
+        aovs.is_empty() || exr.is_some_and(|e| e.eq_ignore_ascii_case("exr")),
+        "--aov with {}: expected an output ending in .exr (the passes are EXR layers)",
+        a.output.display()
+    );
     let t = Instant::now();
     let sc = load(&a.scene, overrides(&a.shadow, Some(&a.image)))?;
     let load_s = t.elapsed().as_secs_f64();
@@ -431,28 +460,34 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
             .map(|g| ((g * (1u64 << 30) as f64) as u64, "--max-memory".to_string())),
         ..Default::default()
     };
+    let opts = render::RenderOptions {
+        limits,
+        passes: !aovs.is_empty(),
+        cancel: None,
+    };
     // One bar over the whole render: each stage sets its message and length.
     let stage_now = std::sync::Mutex::new(None);
-    let (frame, mut report) = render::render_within(
-        &sc,
-        &method,
-        sc.render.spp,
-        &limits,
-        &|stage, done, total| {
-            if let Ok(mut cur) = stage_now.lock() {
-                if *cur != Some(stage) {
-                    *cur = Some(stage);
-                    bar.set_message(stage.describe());
-                    bar.set_length(total);
-                    bar.set_position(0);
-                }
-                bar.set_position(done.max(bar.position()));
+    let render::Rendered {
+        frame,
+        passes,
+        mut report,
+    } = render::render_with(&sc, &method, sc.render.spp, &opts, &|stage, done, total| {
+        if let Ok(mut cur) = stage_now.lock() {
+            if *cur != Some(stage) {
+                *cur = Some(stage);
+                bar.set_message(stage.describe());
+                bar.set_length(total);
+                bar.set_position(0);
             }
-        },
-    )?;
+            bar.set_position(done.max(bar.position()));
+        }
+    })?;
     bar.finish_and_clear();
     let t = Instant::now();
-    frame.write(&a.output, a.exposure)?;
+    match &passes {
+        Some(p) => render::passes::write_exr(&a.output, &frame, p, &aovs, a.exposure)?,
+        None => frame.write(&a.output, a.exposure)?,
+    }
     report.timings = Timings {
         load_s,
         write_s: t.elapsed().as_secs_f64(),

@@ -16,6 +16,7 @@ pub mod timing;
 // One phase a file: `prepare` (Embree), `pass` (the shadow pass), `shade`, `report` (the
 // timings and the summary); this file runs them, tile by tile, within the render's limits.
 mod pass;
+pub mod passes;
 mod prepare;
 mod report;
 mod shade;
@@ -29,6 +30,7 @@ use crate::shadows::{analytic, sampled, Method, PassOptions, ShadowResult};
 
 pub use output::{Frame, OutputError};
 pub use pass::*;
+pub use passes::Passes;
 pub use prepare::*;
 pub use primary::GBuffer;
 pub use report::*;
@@ -82,6 +84,9 @@ pub enum RenderError {
     /// The render would not fit in memory (estimated before allocating).
     #[error(transparent)]
     TooLarge(#[from] tiles::TooLarge),
+    /// The render was stopped through its cancel flag ([`RenderOptions::cancel`]).
+    #[error("the render was cancelled before it finished: expected no cancel request")]
+    Cancelled,
 }
 
 /// How a render bounds its memory.
@@ -138,6 +143,62 @@ pub fn render_within(
     limits: &Limits,
     progress: &(dyn Fn(Stage, u64, u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    let opts = RenderOptions {
+        limits: limits.clone(),
+        ..Default::default()
+    };
+    render_with(scene, method, spp, &opts, progress).map(|r| (r.frame, r.report))
+}
+
+/// What [`render_with`] does besides the image: its limits, the passes it keeps and the
+/// flag that stops it.
+#[derive(Clone, Debug, Default)]
+pub struct RenderOptions<'a> {
+    /// How the render bounds its memory.
+    pub limits: Limits,
+    /// Keep the per-pixel passes (AOVs, [`Passes`]) besides the image; the image is the
+    /// same bit for bit either way.
+    pub passes: bool,
+    /// Stop early when this flag becomes true (another thread sets it, e.g. on Ctrl-C):
+    /// the render then returns [`RenderError::Cancelled`]. It is polled before each tile,
+    /// between a tile's phases and between the batches of a sampled shadow pass; an
+    /// analytic shadow pass runs its tile to the end.
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+/// A finished render: the image, the passes when asked for, and the report.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// The image (linear RGB).
+    pub frame: Frame,
+    /// The per-pixel passes, when [`RenderOptions::passes`] asked for them.
+    pub passes: Option<Passes>,
+    /// Timings and counts.
+    pub report: RenderReport,
+}
+
+/// The render of [`render_within`] with its options: the passes ([`Passes`]: irradiance
+/// and visible fraction per light, position, normal, albedo, coverage) computed from the
+/// same primary and shadow passes as the image, and a cancel flag.
+pub fn render_with(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    opts: &RenderOptions,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<Rendered, RenderError> {
+    let limits = &opts.limits;
+    let cancelled = || {
+        opts.cancel
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    };
+    let check = || {
+        if cancelled() {
+            Err(RenderError::Cancelled)
+        } else {
+            Ok(())
+        }
+    };
     let spp = spp.max(1);
     check_range(scene)?;
     tiles::check(scene, spp, limits.memory.clone())?;
@@ -155,12 +216,16 @@ pub fn render_within(
         ..Default::default()
     };
     let mut pixels = Vec::with_capacity(w as usize * h as usize);
+    let mut passes = opts
+        .passes
+        .then(|| Passes::with_capacity(w, h, scene.lights.len()));
     let mut stats = crate::shadows::ShadowStats::default();
     let mut receiver_count = 0;
     let rows = h as u64;
     let done_rows = std::sync::atomic::AtomicU64::new(0);
     progress(Stage::Primary, 0, rows);
     for tile in tiles::plan(w, h, spp, max) {
+        check()?;
         let t = Instant::now();
         let (samples, lamps) = primary::trace_pixels(
             scene,
@@ -183,17 +248,23 @@ pub fn render_within(
         timings.primary_s += t.elapsed().as_secs_f64();
         let (receivers, index) = g.receivers();
         let t = Instant::now();
+        check()?;
         let pass = PassOptions {
             progress: &|d, t| progress(Stage::Shadows, d, t),
             ..Default::default()
         };
-        let shadows = shadow_pass_with(scene, &prepared, &receivers, method, &pass)?;
+        let shadows =
+            shadow_pass_cancellable(scene, &prepared, &receivers, method, &pass, &cancelled)?;
+        check()?;
         let shadow_total = t.elapsed().as_secs_f64();
         timings.shadow_build_s += shadows.stats.build_s;
         timings.shadows_s += (shadow_total - shadows.stats.build_s).max(0.0);
         let t = Instant::now();
         progress(Stage::Shading, 0, 1);
         pixels.extend(shade(scene, &g, &index, &shadows).pixels);
+        if let Some(p) = passes.as_mut() {
+            p.extend(&g, &index, &shadows);
+        }
         progress(Stage::Shading, 1, 1);
         timings.shading_s += t.elapsed().as_secs_f64();
         receiver_count += receivers.len();
@@ -212,7 +283,11 @@ pub fn render_within(
         height: h,
         pixels,
     };
-    Ok((frame, report))
+    Ok(Rendered {
+        frame,
+        passes,
+        report,
+    })
 }
 
 /// Refuses, before any work, values whose products overflow the frame's f32: a light whose

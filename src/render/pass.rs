@@ -29,6 +29,19 @@ pub fn shadow_pass_with(
     method: &Method,
     pass: &PassOptions,
 ) -> Result<ShadowResult, RenderError> {
+    shadow_pass_cancellable(scene, prepared, receivers, method, pass, &|| false)
+}
+
+/// [`shadow_pass_with`], stopped with [`RenderError::Cancelled`] when `cancelled()` turns
+/// true: polled between the batches of a sampled pass (an analytic pass runs to its end).
+pub fn shadow_pass_cancellable(
+    scene: &Scene,
+    prepared: &Prepared,
+    receivers: &[crate::shadows::Receiver],
+    method: &Method,
+    pass: &PassOptions,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<ShadowResult, RenderError> {
     Ok(match method {
         Method::None => analytic::irradiance(scene, receivers, None, pass)?,
         Method::Analytic { selection, opts } => {
@@ -43,6 +56,9 @@ pub fn shadow_pass_with(
                 ..Default::default()
             };
             for (k, b) in receivers.chunks(SAMPLED_BATCH).enumerate() {
+                if cancelled() {
+                    return Err(RenderError::Cancelled);
+                }
                 let at = k * SAMPLED_BATCH;
                 out.append(sampled::irradiance_at(
                     prepared.shadow_scene(),

@@ -63,6 +63,14 @@ struct Mesh {
     #[serde(default)]
     triangles: Option<Vec<Triangle>>,
     #[serde(default)]
+    vertices: Option<Vec<Spanned<Vec<Value>>>>,
+    #[serde(default)]
+    indices: Option<Vec<Spanned<Vec<Value>>>>,
+    #[serde(default)]
+    normals: Option<Vec<Spanned<Vec<Value>>>>,
+    #[serde(default)]
+    uvs: Option<Vec<Spanned<Vec<Value>>>>,
+    #[serde(default)]
     transform: Option<Transform>,
     #[serde(default)]
     material: Option<Material>,
@@ -115,6 +123,17 @@ pub fn check(text: &str) -> Result<(), (Range<usize>, String)> {
                     v,
                     3,
                 )?;
+            }
+        }
+        for (key, list, n) in [
+            ("vertex", &m.vertices, 3),
+            ("index triple", &m.indices, 3),
+            ("normal", &m.normals, 3),
+            ("uv", &m.uvs, 2),
+        ] {
+            for (k, v) in list.iter().flatten().enumerate() {
+                // The loader names the mesh (the table the array is in) itself.
+                exact(&format!("{key} {}", k + 1), v, n)?;
             }
         }
         if let Some(t) = &m.transform {

@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
 use super::{load_str, Sampling, Scene, SceneError, ShadowMode};
+use crate::light::Emission;
 
 /// The name errors of a built scene carry in place of a file name.
 pub const BUILT_SCENE: &str = "<scene built in code>";
@@ -37,6 +38,14 @@ pub struct SceneBuilder {
 
 fn vec3(v: [f64; 3]) -> Value {
     Value::Array(v.iter().map(|&x| Value::Float(x)).collect())
+}
+
+fn list<const N: usize>(rows: &[[f64; N]]) -> Value {
+    Value::Array(
+        rows.iter()
+            .map(|r| Value::Array(r.iter().map(|&x| Value::Float(x)).collect()))
+            .collect(),
+    )
 }
 
 impl SceneBuilder {
@@ -69,8 +78,9 @@ impl SceneBuilder {
         self
     }
 
-    /// A white tube light from `a` to `b` of `intensity` (docs/light-model.md); `light_color`
-    /// and `light_radius` set the colour and the lamp radius of the last light added.
+    /// A white isotropic light from `a` to `b` of `intensity` (docs/light-model.md);
+    /// `light_color`, `light_emission` and `light_radius` set the colour, the emission
+    /// profile and the lamp radius of the last light added.
     pub fn light(mut self, a: [f64; 3], b: [f64; 3], intensity: f64) -> Self {
         let mut t = Table::new();
         t.insert("a".into(), vec3(a));
@@ -88,6 +98,15 @@ impl SceneBuilder {
     /// The radius of the visible lamp of the last light added (0: none).
     pub fn light_radius(self, r: f64) -> Self {
         self.set_last_light("radius", Value::Float(r))
+    }
+
+    /// The emission profile of the last light added (`isotropic` unless set).
+    pub fn light_emission(self, e: Emission) -> Self {
+        let name = match e {
+            Emission::Isotropic => "isotropic",
+            Emission::Tube => "tube",
+        };
+        self.set_last_light("emission", Value::String(name.into()))
     }
 
     fn set_last_light(mut self, key: &str, v: Value) -> Self {
@@ -119,6 +138,45 @@ impl SceneBuilder {
         self
     }
 
+    /// An indexed mesh: vertex positions and triangles as 0-based indices into them (the
+    /// scene format's `vertices` and `indices`); `normals`, `uvs` and `texture` add
+    /// per-vertex normals, texture coordinates and a diffuse texture to it.
+    pub fn mesh(mut self, vertices: &[[f64; 3]], indices: &[[u32; 3]]) -> Self {
+        let tris = indices
+            .iter()
+            .map(|t| Value::Array(t.iter().map(|&i| Value::Integer(i.into())).collect()))
+            .collect();
+        let mut t = Table::new();
+        t.insert("vertices".into(), list(vertices));
+        t.insert("indices".into(), Value::Array(tris));
+        self.meshes.push(Value::Table(t));
+        self
+    }
+
+    /// Per-vertex shading normals of the last mesh added (an indexed mesh, `mesh`).
+    pub fn normals(self, normals: &[[f64; 3]]) -> Self {
+        self.set_last_mesh("normals", list(normals))
+    }
+
+    /// Per-vertex texture coordinates of the last mesh added (an indexed mesh, `mesh`; OBJ
+    /// convention, v = 0 at the image's bottom).
+    pub fn uvs(self, uvs: &[[f64; 2]]) -> Self {
+        self.set_last_mesh("uvs", list(uvs))
+    }
+
+    /// The crease angle in degrees of the normals generated for the last mesh added, when
+    /// it has none (`smooth_angle_deg`).
+    pub fn smooth_angle_deg(self, deg: f64) -> Self {
+        self.set_last_mesh("smooth_angle_deg", Value::Float(deg))
+    }
+
+    fn set_last_mesh(mut self, key: &str, v: Value) -> Self {
+        if let Some(Value::Table(t)) = self.meshes.last_mut() {
+            t.insert(key.into(), v);
+        }
+        self
+    }
+
     /// A Wavefront OBJ mesh (with its MTL materials), its path relative to `base_dir`.
     pub fn obj(mut self, path: &Path) -> Self {
         let mut t = Table::new();
@@ -137,13 +195,34 @@ impl SceneBuilder {
     }
 
     /// The diffuse albedo of the last mesh added (linear RGB in [0, 1]).
-    pub fn albedo(mut self, c: [f64; 3]) -> Self {
+    pub fn albedo(self, c: [f64; 3]) -> Self {
+        self.set_material("albedo", vec3(c))
+    }
+
+    /// The specular colour ks of the last mesh added (linear RGB in [0, 1]).
+    pub fn specular(self, c: [f64; 3]) -> Self {
+        self.set_material("specular", vec3(c))
+    }
+
+    /// The Phong exponent of the last mesh added's glossy lobe.
+    pub fn shininess(self, m: f64) -> Self {
+        self.set_material("shininess", Value::Float(m))
+    }
+
+    /// The diffuse texture of the last mesh added (an indexed mesh with `uvs`), its path
+    /// relative to `base_dir`.
+    pub fn texture(self, path: &Path) -> Self {
+        let p = Value::String(path.to_string_lossy().into_owned());
+        self.set_material("texture", p)
+    }
+
+    fn set_material(mut self, key: &str, v: Value) -> Self {
         if let Some(Value::Table(t)) = self.meshes.last_mut() {
             let m = t
                 .entry("material")
                 .or_insert_with(|| Value::Table(Table::new()));
             if let Value::Table(m) = m {
-                m.insert("albedo".into(), vec3(c));
+                m.insert(key.into(), v);
             }
         }
         self
@@ -171,16 +250,44 @@ impl SceneBuilder {
         self
     }
 
+    /// The analytic buffer's sectors and bands (`[render] sectors`, `bands`).
+    pub fn resolution(mut self, sectors: u32, bands: u32) -> Self {
+        self.render
+            .insert("sectors".into(), Value::Integer(sectors.into()));
+        self.render
+            .insert("bands".into(), Value::Integer(bands.into()));
+        self
+    }
+
+    /// The constant ambient term (`[render] ambient`, linear RGB).
+    pub fn ambient(mut self, c: [f64; 3]) -> Self {
+        self.render.insert("ambient".into(), vec3(c));
+        self
+    }
+
+    /// The radiance of rays that miss (`[render] background`, linear RGB).
+    pub fn background(mut self, c: [f64; 3]) -> Self {
+        self.render.insert("background".into(), vec3(c));
+        self
+    }
+
+    /// The scene file this builder describes (TOML, the format of README "Scene files"):
+    /// written to a file in `base_dir`, it loads as the scene [`SceneBuilder::build`]
+    /// gives. Floats are written in their shortest round-trip form, so nothing is rounded.
+    pub fn to_toml(&self) -> String {
+        let mut doc = Table::new();
+        doc.insert("camera".into(), Value::Table(self.camera.clone()));
+        doc.insert("light".into(), Value::Array(self.lights.clone()));
+        doc.insert("mesh".into(), Value::Array(self.meshes.clone()));
+        if !self.render.is_empty() {
+            doc.insert("render".into(), Value::Table(self.render.clone()));
+        }
+        doc.to_string()
+    }
+
     /// The scene, validated as a scene file is; errors name [`BUILT_SCENE`] and the key.
     pub fn build(self) -> Result<Scene, SceneError> {
-        let mut doc = Table::new();
-        doc.insert("camera".into(), Value::Table(self.camera));
-        doc.insert("light".into(), Value::Array(self.lights));
-        doc.insert("mesh".into(), Value::Array(self.meshes));
-        if !self.render.is_empty() {
-            doc.insert("render".into(), Value::Table(self.render));
-        }
-        load_str(&doc.to_string(), &self.base_dir, Path::new(BUILT_SCENE))
+        load_str(&self.to_toml(), &self.base_dir, Path::new(BUILT_SCENE))
     }
 }
 
@@ -211,6 +318,102 @@ mod tests {
         assert_eq!(built.meshes.len(), 1);
         assert_eq!(built.meshes[0].positions, loaded.meshes[0].positions);
         assert_eq!(built.meshes[0].albedo, loaded.meshes[0].albedo);
+    }
+
+    #[test]
+    fn an_indexed_mesh_is_its_triangles_and_keeps_its_normals_and_uvs() {
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
+        let quad = |b: SceneBuilder| b.mesh(&v, &[[0, 1, 2], [0, 2, 3]]);
+        let base = || {
+            SceneBuilder::new([0.5, -3.0, 2.0], [0.5, 0.5, 0.0], 16, 12).light(
+                [-1.0, 0.0, 3.0],
+                [1.0, 0.0, 3.0],
+                1.5,
+            )
+        };
+        let indexed = quad(base()).build().unwrap();
+        let tris = base()
+            .triangles(&[[v[0], v[1], v[2]], [v[0], v[2], v[3]]])
+            .build()
+            .unwrap();
+        assert_eq!(indexed.meshes[0].positions, tris.meshes[0].positions);
+        assert_eq!(indexed.meshes[0].indices, tris.meshes[0].indices);
+        let n = [[0.0, 0.0, 1.0]; 4];
+        let with = quad(base()).normals(&n).specular([0.2; 3]).shininess(10.0);
+        let s = with.build().unwrap();
+        assert_eq!(
+            s.meshes[0].normals.as_deref(),
+            Some(&[[0f32, 0.0, 1.0]; 4][..])
+        );
+        assert_eq!(
+            (s.meshes[0].specular, s.meshes[0].shininess),
+            ([0.2; 3], 10.0)
+        );
+        // uvs without a texture are dropped, as an OBJ's vt.
+        let s = quad(base()).uvs(&[[0.0, 0.0]; 4]).build().unwrap();
+        assert!(s.meshes[0].uvs.is_none());
+        // The TOML it writes loads as the same scene.
+        let text = quad(base()).normals(&n).to_toml();
+        let loaded = load_str(&text, Path::new("."), Path::new("t.toml")).unwrap();
+        assert_eq!(
+            loaded.meshes[0].normals,
+            indexed.meshes[0]
+                .normals
+                .clone()
+                .or(loaded.meshes[0].normals.clone())
+        );
+        assert_eq!(loaded.meshes[0].positions, indexed.meshes[0].positions);
+    }
+
+    #[test]
+    fn an_indexed_mesh_is_checked() {
+        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]];
+        let base = || {
+            SceneBuilder::new([0.5, -3.0, 2.0], [0.5, 0.5, 0.0], 16, 12).light(
+                [-1.0, 0.0, 3.0],
+                [1.0, 0.0, 3.0],
+                1.5,
+            )
+        };
+        let err = |b: SceneBuilder| b.build().unwrap_err().to_string();
+        let e = err(base().mesh(&v, &[[0, 1, 3]]));
+        assert!(e.contains("mesh 1: triangle 1 = [0, 1, 3] indexes past the 3 vertices: expected indices from 0 to 2"), "{e}");
+        let e = err(base().mesh(&v, &[[0, 1, 2]]).normals(&[[0.0, 0.0, 1.0]; 2]));
+        assert!(
+            e.contains("2 normals for 3 vertices: expected one per vertex"),
+            "{e}"
+        );
+        let e = err(base().mesh(&v, &[[0, 1, 2]]).uvs(&[[0.0; 2]; 4]));
+        assert!(e.contains("4 uvs for 3 vertices"), "{e}");
+        let e = err(base().mesh(&v, &[[0, 1, 2]]).texture(Path::new("t.png")));
+        assert!(e.contains("`texture` without `uvs`"), "{e}");
+        let e = err(base().mesh(&v, &[]));
+        assert!(e.contains("indices = []"), "{e}");
+        let e = err(base()
+            .generator("plane", Table::new())
+            .normals(&[[0.0, 0.0, 1.0]]));
+        assert!(e.contains("`normals` without `vertices`"), "{e}");
+        let text = "[camera]\neye = [0, -5, 2]\nlook_at = [0, 0, 0]\nwidth = 8\nheight = 8\n\
+                    [[light]]\na = [-1, 0, 3]\nb = [1, 0, 3]\n[[mesh]]\nvertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0, 5]]\nindices = [[0, 1, 2]]\n";
+        let e = load_str(text, Path::new("."), Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("t.toml:10:35: mesh 1: vertex 3 has 4 elements: expected exactly 3"),
+            "{e}"
+        );
+        let text = text
+            .replace("[0, 1, 0, 5]", "[0, 1, 0]")
+            .replace("[[0, 1, 2]]", "[[0, -1, 2]]");
+        let e = load_str(&text, Path::new("."), Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("t.toml:11:"), "{e}");
     }
 
     #[test]

@@ -75,6 +75,15 @@ pub struct MeshDesc {
     pub generator: Option<Spanned<String>>,
     /// Generator parameters.
     pub params: Option<Spanned<toml::Table>>,
+    /// Vertex positions of an indexed mesh (with `indices`).
+    pub vertices: Option<Spanned<Vec<[f64; 3]>>>,
+    /// Triangles of an indexed mesh, as 0-based indices into `vertices`.
+    pub indices: Option<Spanned<Vec<[u32; 3]>>>,
+    /// Per-vertex shading normals of an indexed mesh (one per vertex).
+    pub normals: Option<Spanned<Vec<[f64; 3]>>>,
+    /// Per-vertex texture coordinates of an indexed mesh (one per vertex, OBJ convention:
+    /// v = 0 at the image's bottom).
+    pub uvs: Option<Spanned<Vec<[f64; 2]>>>,
     /// Placement.
     pub transform: Option<TransformDesc>,
     /// Material override.
@@ -116,6 +125,10 @@ pub struct MaterialDesc {
     pub specular: Option<Spanned<[f64; 3]>>,
     /// Phong exponent, in [0, 10000].
     pub shininess: Option<Spanned<f64>>,
+    /// Diffuse texture (PNG or JPEG, sRGB), relative to the scene file's folder, read
+    /// with the mesh's `uvs`; it replaces `albedo`, which stays the colour used should the
+    /// image not decode.
+    pub texture: Option<Spanned<String>>,
 }
 
 /// `[render]`.

@@ -193,6 +193,7 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
                 path: mtl_dir.join(tex),
                 mtl: file.to_path_buf(),
                 line: *line,
+                key: "map_Kd",
             })
         });
         let texcoords = if diffuse_map.is_none() {

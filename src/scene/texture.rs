@@ -10,23 +10,27 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// Where a texture comes from: its file and the MTL line (`map_Kd`) that names it.
+/// Where a texture comes from: its file and the line that names it (an MTL's `map_Kd`, or
+/// a scene file's `texture`).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct TextureRef {
-    /// The image file, resolved relative to the MTL file.
+    /// The image file, resolved relative to the file that names it.
     pub path: PathBuf,
-    /// The MTL file.
+    /// The file that names it: the MTL file, or the scene file.
     pub mtl: PathBuf,
-    /// The `map_Kd` line in it, 1-based.
+    /// The line in it, 1-based.
     pub line: usize,
+    /// The key that names it there: `map_Kd` or `texture`.
+    pub key: &'static str,
 }
 
 impl std::fmt::Display for TextureRef {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} (map_Kd at {}:{})",
+            "{} ({} at {}:{})",
             self.path.display(),
+            self.key,
             self.mtl.display(),
             self.line
         )
@@ -204,6 +208,7 @@ impl Texture {
             path: path.to_path_buf(),
             mtl: PathBuf::new(),
             line: 0,
+            key: "map_Kd",
         })?;
         t.decode().map_err(str::to_string)?;
         Ok(t)
@@ -353,6 +358,7 @@ mod tests {
             path,
             mtl: "m.mtl".into(),
             line: 3,
+            key: "map_Kd",
         })
     }
 

@@ -1,4 +1,5 @@
-//! A `[[mesh]]` table: its source (inline triangles, an OBJ file, a generator), its
+//! A `[[mesh]]` table: its source (inline triangles, an indexed mesh, an OBJ file, a
+//! generator), its
 //! materials, and its placement in the scene.
 
 use super::*;
@@ -22,7 +23,11 @@ pub(super) struct RawMesh {
 /// The scene's own material keys of a mesh entry (each overrides the MTL's).
 #[derive(Clone, Copy, Default)]
 struct MaterialOverride {
+    /// The scene's `albedo`; it replaces an MTL's `map_Kd` as it does its Kd, but not the
+    /// scene's own `texture`, whose fallback colour it is.
     albedo: Option<[f64; 3]>,
+    /// The scene's `texture` was given.
+    texture: bool,
     specular: Option<[f64; 3]>,
     shininess: Option<f64>,
 }
@@ -88,11 +93,13 @@ pub(super) fn mesh(
         m.obj.as_ref().map(|v| ("obj", v.span())),
         m.triangles.as_ref().map(|v| ("triangles", v.span())),
         m.generator.as_ref().map(|v| ("generator", v.span())),
+        m.vertices.as_ref().map(|v| ("vertices", v.span())),
     ]
     .into_iter()
     .flatten()
     .collect();
-    const EXACTLY_ONE: &str = "expected exactly one of `obj`, `triangles` or `generator`";
+    const EXACTLY_ONE: &str =
+        "expected exactly one of `obj`, `triangles`, `generator` or `vertices` (with `indices`)";
     match sources.as_slice() {
         [] => return Err(cx.invalid(desc.span(), &ctx, format!("no geometry: {EXACTLY_ONE}"))),
         [_] => {}
@@ -109,6 +116,28 @@ pub(super) fn mesh(
             p.span(),
             &ctx,
             "`params` without `generator`: expected `params` only with a `generator`".into(),
+        ));
+    }
+    for (key, span) in [
+        ("indices", m.indices.as_ref().map(Spanned::span)),
+        ("normals", m.normals.as_ref().map(Spanned::span)),
+        ("uvs", m.uvs.as_ref().map(Spanned::span)),
+    ] {
+        if let (Some(span), None) = (span, &m.vertices) {
+            return Err(cx.invalid(
+                span,
+                &ctx,
+                format!("`{key}` without `vertices`: expected `{key}` only with `vertices`"),
+            ));
+        }
+    }
+    let texture = m.material.as_ref().and_then(|mat| mat.texture.as_ref());
+    if let (Some(t), None) = (texture, &m.uvs) {
+        return Err(cx.invalid(
+            t.span(),
+            &ctx,
+            "`texture` without `uvs`: expected a texture only on a mesh with `vertices` and `uvs`"
+                .into(),
         ));
     }
     let (linear, translate) = transform(cx, &ctx, m.transform.as_ref())?;
@@ -150,6 +179,7 @@ pub(super) fn mesh(
     };
     let material = MaterialOverride {
         albedo,
+        texture: texture.is_some(),
         specular,
         shininess,
     };
@@ -211,6 +241,9 @@ pub(super) fn mesh(
             ..Default::default()
         };
         (vec![raw], kind.span())
+    } else if let Some(vertices) = &m.vertices {
+        let raw = indexed(cx, base_dir, &ctx, desc, vertices)?;
+        (vec![raw], vertices.span())
     } else if let Some(rel) = &m.obj {
         let path = base_dir.join(rel.get_ref());
         let models = obj::load_obj(&path, &mut report.warnings).map_err(|e| {
@@ -254,6 +287,96 @@ pub(super) fn mesh(
     })
 }
 
+/// An indexed mesh: `vertices` and `indices`, with optional per-vertex `normals` and
+/// `uvs` and the material's `texture` (read through the same gate as an MTL's `map_Kd`).
+fn indexed(
+    cx: &Cx,
+    base_dir: &Path,
+    ctx: &str,
+    desc: &Spanned<MeshDesc>,
+    vertices: &Spanned<Vec<[f64; 3]>>,
+) -> Result<RawMesh, SceneError> {
+    let m = desc.get_ref();
+    let nv = vertices.get_ref().len();
+    if nv == 0 {
+        return Err(cx.invalid(
+            vertices.span(),
+            ctx,
+            "vertices = []: expected at least three vertices [x, y, z]".into(),
+        ));
+    }
+    let Some(indices) = &m.indices else {
+        return Err(cx.invalid(
+            vertices.span(),
+            ctx,
+            "`vertices` without `indices`: expected the triangles as `indices = [[i, j, k], ...]` (0-based)".into(),
+        ));
+    };
+    if indices.get_ref().is_empty() {
+        return Err(cx.invalid(
+            indices.span(),
+            ctx,
+            "indices = []: expected at least one triangle [i, j, k]".into(),
+        ));
+    }
+    if let Some((k, t)) = indices
+        .get_ref()
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&i| i as usize >= nv))
+    {
+        return Err(cx.invalid(
+            indices.span(),
+            ctx,
+            format!(
+                "triangle {} = {t:?} indexes past the {nv} vertices: expected indices from 0 to {}",
+                k + 1,
+                nv - 1
+            ),
+        ));
+    }
+    let per_vertex = |key: &str, span: Range<usize>, n: usize| {
+        if n == nv {
+            Ok(())
+        } else {
+            Err(cx.invalid(
+                span,
+                ctx,
+                format!("{n} {key} for {nv} vertices: expected one per vertex"),
+            ))
+        }
+    };
+    if let Some(n) = &m.normals {
+        per_vertex("normals", n.span(), n.get_ref().len())?;
+    }
+    if let Some(uv) = &m.uvs {
+        per_vertex("uvs", uv.span(), uv.get_ref().len())?;
+    }
+    let mat = m.material.as_ref();
+    let diffuse_map = mat
+        .and_then(|mat| mat.texture.as_ref())
+        .map(|t| TextureRef {
+            path: base_dir.join(t.get_ref()),
+            mtl: cx.file.to_path_buf(),
+            line: cx.location(t.span().start).line,
+            key: "texture",
+        });
+    Ok(RawMesh {
+        name: "vertices".into(),
+        positions: vertices.get_ref().clone(),
+        normals: m.normals.as_ref().map(|n| n.get_ref().clone()),
+        // Texture coordinates matter only with a texture (as an OBJ's `vt`).
+        texcoords: m
+            .uvs
+            .as_ref()
+            .filter(|_| diffuse_map.is_some())
+            .map(|uv| uv.get_ref().clone()),
+        indices: indices.get_ref().clone(),
+        diffuse_map,
+        ..Default::default()
+    })
+}
+
 /// Textures by path, loaded once per scene (None: could not be loaded, warned once).
 pub(super) type TextureCache = HashMap<PathBuf, Option<Arc<Texture>>>;
 
@@ -287,8 +410,9 @@ pub(super) fn place(
             .albedo
             .or(raw.kd)
             .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
-        // The scene's albedo overrides the texture as it does Kd.
-        let texture = match raw.diffuse_map.take().filter(|_| material.albedo.is_none()) {
+        // The scene's albedo overrides an MTL's texture as it does Kd (not its own texture).
+        let keep = material.albedo.is_none() || material.texture;
+        let texture = match raw.diffuse_map.take().filter(|_| keep) {
             // Opened (read through the regular-file gate, header parsed), not decoded:
             // the render decodes it once its memory estimate, which counts it, is checked.
             Some(src) => textures

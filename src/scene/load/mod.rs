@@ -16,6 +16,7 @@
 use super::desc::{CameraDesc, LightDesc, MeshDesc, RenderDesc, Scale, SceneDesc, TransformDesc};
 use super::generators::{self, GeneratorError};
 use super::obj;
+use super::texture::TextureRef;
 use super::{Camera, Mesh, RenderSettings, Scene, Texture, MAX_SHININESS};
 use crate::light::{Emission, LightError, LinearLight};
 pub use crate::limits::{
