@@ -285,9 +285,13 @@ impl SceneBuilder {
         doc.to_string()
     }
 
-    /// The scene, validated as a scene file is; errors name [`BUILT_SCENE`] and the key.
+    /// The scene, validated as a scene file is; errors name [`BUILT_SCENE`], the table
+    /// (`mesh 2`) and the key, and no line (that of a text the caller never saw).
     pub fn build(self) -> Result<Scene, SceneError> {
-        load_str(&self.to_toml(), &self.base_dir, Path::new(BUILT_SCENE))
+        load_str(&self.to_toml(), &self.base_dir, Path::new(BUILT_SCENE)).map_err(|mut e| {
+            e.location = None;
+            e
+        })
     }
 }
 
@@ -382,7 +386,7 @@ mod tests {
         };
         let err = |b: SceneBuilder| b.build().unwrap_err().to_string();
         let e = err(base().mesh(&v, &[[0, 1, 3]]));
-        assert!(e.contains("mesh 1: triangle 1 = [0, 1, 3] indexes past the 3 vertices: expected indices from 0 to 2"), "{e}");
+        assert!(e.starts_with("<scene built in code>: mesh 1: triangle 1 = [0, 1, 3] indexes past the 3 vertices: expected indices from 0 to 2"), "{e}");
         let e = err(base().mesh(&v, &[[0, 1, 2]]).normals(&[[0.0, 0.0, 1.0]; 2]));
         assert!(
             e.contains("2 normals for 3 vertices: expected one per vertex"),
