@@ -130,7 +130,7 @@ def test_errors_carry_the_file_and_line(tmp_path):
     meshes[1].indices = np.array([[0, -1, 2]])
     with pytest.raises(ValueError, match=r"indices\[0\] = \[0, -1, 2\]"):
         penumbra.build(cam, lights, meshes)
-    with pytest.raises(ValueError, match="shadows = 'exact'"):
+    with pytest.raises(ValueError, match='shadows = "exact": expected "analytic"'):
         penumbra.render(penumbra.build(*floor_and_box()), shadows="exact")
     with pytest.raises(penumbra.PenumbraError, match="--samples 0: expected"):
         penumbra.render(penumbra.build(*floor_and_box()), shadows="sampled", samples=0)
