@@ -246,9 +246,9 @@ def _mesh(prim, time, xf, conv, seen, UsdGeom, UsdShade) -> Optional[penumbra.Me
             else:
                 _warn(seen, path, f"normals: {len(nv)} values for interpolation {interp}; ignored")
     if normals is not None:
+        # Authored normals are vectors as given, whatever the orientation (which decides
+        # only the winding); penumbra turns shading normals to the viewer's side itself.
         normals = normals @ np.linalg.inv(world[:3, :3]).T
-        if left:
-            normals = -normals
     mat = _material(prim, time, seen, UsdShade)
     uvs = None
     if "texture" in mat:

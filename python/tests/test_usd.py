@@ -238,3 +238,44 @@ def test_a_stage_without_camera_is_refused(tmp_path):
     stage.GetRootLayer().Save()
     with pytest.raises(penumbra.PenumbraError, match="no UsdGeomCamera"):
         penumbra.usd.load(tmp_path / "nocam.usda")
+
+
+def test_lights_normals_and_winding_follow_the_transform(tmp_path):
+    stage = Usd.Stage.CreateNew(str(tmp_path / "t.usda"))  # Z-up, metres
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    lt = UsdLux.CylinderLight.Define(stage, "/l")
+    lt.CreateLengthAttr(2.0)
+    lt.CreateRadiusAttr(0.25)
+    lt.CreateIntensityAttr(4.0)
+    lt.CreateExposureAttr(-1.0)
+    lt.CreateNormalizeAttr(True)
+    lt.CreateTreatAsLineAttr(True)
+    lt.AddTranslateOp().Set(Gf.Vec3d(0, 0, 3))
+    lt.AddScaleOp().Set(Gf.Vec3f(2, 2, 2))
+    m = UsdGeom.Mesh.Define(stage, "/m")
+    m.CreatePointsAttr([Gf.Vec3f(0, 0, 0), Gf.Vec3f(1, 0, 0), Gf.Vec3f(1, 1, 0), Gf.Vec3f(0, 1, 0)])
+    m.CreateFaceVertexCountsAttr([4])
+    m.CreateFaceVertexIndicesAttr([0, 3, 2, 1])
+    m.CreateOrientationAttr(UsdGeom.Tokens.leftHanded)
+    m.CreateNormalsAttr([Gf.Vec3f(0, 0, 1)] * 4)
+    m.SetNormalsInterpolation(UsdGeom.Tokens.faceVarying)
+    m.AddScaleOp().Set(Gf.Vec3f(-1, 1, 1))  # mirrored
+    cam = UsdGeom.Camera.Define(stage, "/c")
+    cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 10))
+    stage.GetRootLayer().Save()
+    camera, lights, meshes = penumbra.usd.describe(str(tmp_path / "t.usda"), width=32)
+    (light,) = lights
+    assert light.a == (-2.0, 0.0, 3.0) and light.b == (2.0, 0.0, 3.0)
+    # Le = 4 x 2^-1 over the side area 2 pi r L (r = 0.5, L = 4), I0 = 2 r Le; no lamp.
+    assert math.isclose(light.intensity, 2 * 0.5 * 2.0 / (2 * math.pi * 0.5 * 4.0))
+    assert light.radius == 0.0 and light.emission == "tube"
+    (mesh,) = meshes
+    # The left-handed face mirrored: wound counter-clockwise seen from +z again.
+    p = mesh.vertices[mesh.indices[0]]
+    assert np.cross(p[1] - p[0], p[2] - p[0])[2] > 0
+    # Authored normals as given (the mirror in x leaves +z alone).
+    assert np.allclose(mesh.normals / np.linalg.norm(mesh.normals, axis=1)[:, None], [0, 0, 1])
+    # The camera looks down -z from (0, 0, 10): its default apertures give the height.
+    assert camera.eye == (0.0, 0.0, 10.0) and camera.look_at == (0.0, 0.0, 9.0)
+    assert camera.height == round(32 * 15.2908 / 20.955)

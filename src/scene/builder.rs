@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
 
-use super::{load_str, Sampling, Scene, SceneError, ShadowMode};
+use super::load::{load_with_arrays, MeshArrays};
+use super::{Sampling, Scene, SceneError, ShadowMode};
 use crate::light::Emission;
 
 /// The name errors of a built scene carry in place of a file name.
@@ -34,6 +35,8 @@ pub struct SceneBuilder {
     meshes: Vec<Value>,
     render: Table,
     base_dir: PathBuf,
+    /// The arrays of the indexed meshes, handed to the loader beside the text.
+    arrays: Vec<MeshArrays>,
 }
 
 fn vec3(v: [f64; 3]) -> Value {
@@ -63,6 +66,7 @@ impl SceneBuilder {
             meshes: Vec::new(),
             render: Table::new(),
             base_dir: PathBuf::from("."),
+            arrays: Vec::new(),
         }
     }
 
@@ -141,27 +145,48 @@ impl SceneBuilder {
     /// An indexed mesh: vertex positions and triangles as 0-based indices into them (the
     /// scene format's `vertices` and `indices`); `normals`, `uvs` and `texture` add
     /// per-vertex normals, texture coordinates and a diffuse texture to it.
+    ///
+    /// The arrays are handed to the loader as they are ([`MeshArrays`]), not written
+    /// into the scene text and parsed back, and checked as those keys are.
     pub fn mesh(mut self, vertices: &[[f64; 3]], indices: &[[u32; 3]]) -> Self {
-        let tris = indices
-            .iter()
-            .map(|t| Value::Array(t.iter().map(|&i| Value::Integer(i.into())).collect()))
-            .collect();
-        let mut t = Table::new();
-        t.insert("vertices".into(), list(vertices));
-        t.insert("indices".into(), Value::Array(tris));
-        self.meshes.push(Value::Table(t));
+        self.arrays.push(MeshArrays {
+            mesh: self.meshes.len(),
+            vertices: vertices.to_vec(),
+            indices: indices.to_vec(),
+            ..Default::default()
+        });
+        self.meshes.push(Value::Table(Table::new()));
         self
     }
 
-    /// Per-vertex shading normals of the last mesh added (an indexed mesh, `mesh`).
-    pub fn normals(self, normals: &[[f64; 3]]) -> Self {
-        self.set_last_mesh("normals", list(normals))
+    /// The arrays of the last mesh added, when it is an indexed mesh.
+    fn last_arrays(&mut self) -> Option<&mut MeshArrays> {
+        let last = self.meshes.len().checked_sub(1)?;
+        self.arrays.last_mut().filter(|a| a.mesh == last)
+    }
+
+    /// Per-vertex shading normals of the last mesh added (an indexed mesh, `mesh`; on
+    /// another mesh, the loader refuses them as `normals` without `vertices`).
+    pub fn normals(mut self, normals: &[[f64; 3]]) -> Self {
+        match self.last_arrays() {
+            Some(a) => {
+                a.normals = Some(normals.to_vec());
+                self
+            }
+            None => self.set_last_mesh("normals", list(normals)),
+        }
     }
 
     /// Per-vertex texture coordinates of the last mesh added (an indexed mesh, `mesh`; OBJ
     /// convention, v = 0 at the image's bottom).
-    pub fn uvs(self, uvs: &[[f64; 2]]) -> Self {
-        self.set_last_mesh("uvs", list(uvs))
+    pub fn uvs(mut self, uvs: &[[f64; 2]]) -> Self {
+        match self.last_arrays() {
+            Some(a) => {
+                a.uvs = Some(uvs.to_vec());
+                self
+            }
+            None => self.set_last_mesh("uvs", list(uvs)),
+        }
     }
 
     /// The crease angle in degrees of the normals generated for the last mesh added, when
@@ -275,10 +300,33 @@ impl SceneBuilder {
     /// written to a file in `base_dir`, it loads as the scene [`SceneBuilder::build`]
     /// gives. Floats are written in their shortest round-trip form, so nothing is rounded.
     pub fn to_toml(&self) -> String {
+        let mut meshes = self.meshes.clone();
+        for a in &self.arrays {
+            if let Some(Value::Table(t)) = meshes.get_mut(a.mesh) {
+                let tris = a
+                    .indices
+                    .iter()
+                    .map(|t| Value::Array(t.iter().map(|&i| Value::Integer(i.into())).collect()))
+                    .collect();
+                t.insert("vertices".into(), list(&a.vertices));
+                t.insert("indices".into(), Value::Array(tris));
+                if let Some(n) = &a.normals {
+                    t.insert("normals".into(), list(n));
+                }
+                if let Some(u) = &a.uvs {
+                    t.insert("uvs".into(), list(u));
+                }
+            }
+        }
+        self.text(meshes)
+    }
+
+    /// The scene text with `meshes` as its `[[mesh]]` tables.
+    fn text(&self, meshes: Vec<Value>) -> String {
         let mut doc = Table::new();
         doc.insert("camera".into(), Value::Table(self.camera.clone()));
         doc.insert("light".into(), Value::Array(self.lights.clone()));
-        doc.insert("mesh".into(), Value::Array(self.meshes.clone()));
+        doc.insert("mesh".into(), Value::Array(meshes));
         if !self.render.is_empty() {
             doc.insert("render".into(), Value::Table(self.render.clone()));
         }
@@ -288,16 +336,20 @@ impl SceneBuilder {
     /// The scene, validated as a scene file is; errors name [`BUILT_SCENE`], the table
     /// (`mesh 2`) and the key, and no line (that of a text the caller never saw).
     pub fn build(self) -> Result<Scene, SceneError> {
-        load_str(&self.to_toml(), &self.base_dir, Path::new(BUILT_SCENE)).map_err(|mut e| {
-            e.location = None;
-            e
-        })
+        let text = self.text(self.meshes.clone());
+        load_with_arrays(&text, &self.base_dir, Path::new(BUILT_SCENE), &self.arrays)
+            .map(|(scene, _)| scene)
+            .map_err(|mut e| {
+                e.location = None;
+                e
+            })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::load_str;
 
     #[test]
     fn a_built_scene_is_the_loaded_scene_of_the_same_description() {
@@ -361,17 +413,15 @@ mod tests {
         // uvs without a texture are dropped, as an OBJ's vt.
         let s = quad(base()).uvs(&[[0.0, 0.0]; 4]).build().unwrap();
         assert!(s.meshes[0].uvs.is_none());
-        // The TOML it writes loads as the same scene.
-        let text = quad(base()).normals(&n).to_toml();
-        let loaded = load_str(&text, Path::new("."), Path::new("t.toml")).unwrap();
-        assert_eq!(
-            loaded.meshes[0].normals,
-            indexed.meshes[0]
-                .normals
-                .clone()
-                .or(loaded.meshes[0].normals.clone())
-        );
-        assert_eq!(loaded.meshes[0].positions, indexed.meshes[0].positions);
+        // The TOML it writes (the arrays in it) loads as the scene it builds (the arrays
+        // handed to the loader).
+        let b = quad(base()).normals(&n).specular([0.2; 3]).shininess(10.0);
+        let loaded = load_str(&b.to_toml(), Path::new("."), Path::new("t.toml")).unwrap();
+        let built = b.build().unwrap();
+        assert_eq!(loaded.meshes[0].normals, built.meshes[0].normals);
+        assert_eq!(loaded.meshes[0].positions, built.meshes[0].positions);
+        assert_eq!(loaded.meshes[0].indices, built.meshes[0].indices);
+        assert_eq!(loaded.origin, built.origin);
     }
 
     #[test]

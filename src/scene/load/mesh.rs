@@ -85,15 +85,33 @@ pub(super) fn mesh(
     base_dir: &Path,
     i: usize,
     desc: &Spanned<MeshDesc>,
+    given: Option<&MeshArrays>,
     report: &mut LoadReport,
 ) -> Result<PendingMesh, SceneError> {
     let m = desc.get_ref();
     let ctx = format!("mesh {}", i + 1);
+    // The arrays of an indexed mesh: its keys, or those given beside the text (at the
+    // mesh table's span).
+    let arrays = match (given, &m.vertices) {
+        (Some(a), _) => Some(Indexed {
+            vertices: (&a.vertices, desc.span()),
+            indices: Some((&a.indices, desc.span())),
+            normals: a.normals.as_deref().map(|n| (n, desc.span())),
+            uvs: a.uvs.as_deref().map(|u| (u, desc.span())),
+        }),
+        (None, Some(v)) => Some(Indexed {
+            vertices: (v.get_ref(), v.span()),
+            indices: m.indices.as_ref().map(|x| (&x.get_ref()[..], x.span())),
+            normals: m.normals.as_ref().map(|x| (&x.get_ref()[..], x.span())),
+            uvs: m.uvs.as_ref().map(|x| (&x.get_ref()[..], x.span())),
+        }),
+        (None, None) => None,
+    };
     let sources: Vec<(&str, Range<usize>)> = [
         m.obj.as_ref().map(|v| ("obj", v.span())),
         m.triangles.as_ref().map(|v| ("triangles", v.span())),
         m.generator.as_ref().map(|v| ("generator", v.span())),
-        m.vertices.as_ref().map(|v| ("vertices", v.span())),
+        arrays.as_ref().map(|a| ("vertices", a.vertices.1.clone())),
     ]
     .into_iter()
     .flatten()
@@ -123,7 +141,7 @@ pub(super) fn mesh(
         ("normals", m.normals.as_ref().map(Spanned::span)),
         ("uvs", m.uvs.as_ref().map(Spanned::span)),
     ] {
-        if let (Some(span), None) = (span, &m.vertices) {
+        if let (Some(span), None) = (span, &arrays) {
             return Err(cx.invalid(
                 span,
                 &ctx,
@@ -132,7 +150,7 @@ pub(super) fn mesh(
         }
     }
     let texture = m.material.as_ref().and_then(|mat| mat.texture.as_ref());
-    if let (Some(t), None) = (texture, &m.uvs) {
+    if let (Some(t), None) = (texture, arrays.as_ref().and_then(|a| a.uvs.as_ref())) {
         return Err(cx.invalid(
             t.span(),
             &ctx,
@@ -241,9 +259,9 @@ pub(super) fn mesh(
             ..Default::default()
         };
         (vec![raw], kind.span())
-    } else if let Some(vertices) = &m.vertices {
-        let raw = indexed(cx, base_dir, &ctx, desc, vertices)?;
-        (vec![raw], vertices.span())
+    } else if let Some(a) = &arrays {
+        let raw = indexed(cx, base_dir, &ctx, m, a)?;
+        (vec![raw], a.vertices.1.clone())
     } else if let Some(rel) = &m.obj {
         let path = base_dir.join(rel.get_ref());
         let models = obj::load_obj(&path, &mut report.warnings).map_err(|e| {
@@ -287,46 +305,53 @@ pub(super) fn mesh(
     })
 }
 
+/// The arrays of an indexed mesh with the spans errors point at.
+struct Indexed<'a> {
+    vertices: (&'a [[f64; 3]], Range<usize>),
+    indices: Option<(&'a [[u32; 3]], Range<usize>)>,
+    normals: Option<(&'a [[f64; 3]], Range<usize>)>,
+    uvs: Option<(&'a [[f64; 2]], Range<usize>)>,
+}
+
 /// An indexed mesh: `vertices` and `indices`, with optional per-vertex `normals` and
 /// `uvs` and the material's `texture` (read through the same gate as an MTL's `map_Kd`).
 fn indexed(
     cx: &Cx,
     base_dir: &Path,
     ctx: &str,
-    desc: &Spanned<MeshDesc>,
-    vertices: &Spanned<Vec<[f64; 3]>>,
+    m: &MeshDesc,
+    a: &Indexed,
 ) -> Result<RawMesh, SceneError> {
-    let m = desc.get_ref();
-    let nv = vertices.get_ref().len();
+    let (vertices, vspan) = (a.vertices.0, a.vertices.1.clone());
+    let nv = vertices.len();
     if nv == 0 {
         return Err(cx.invalid(
-            vertices.span(),
+            vspan,
             ctx,
             "vertices = []: expected at least three vertices [x, y, z]".into(),
         ));
     }
-    let Some(indices) = &m.indices else {
+    let Some((indices, ispan)) = a.indices.clone() else {
         return Err(cx.invalid(
-            vertices.span(),
+            vspan,
             ctx,
             "`vertices` without `indices`: expected the triangles as `indices = [[i, j, k], ...]` (0-based)".into(),
         ));
     };
-    if indices.get_ref().is_empty() {
+    if indices.is_empty() {
         return Err(cx.invalid(
-            indices.span(),
+            ispan,
             ctx,
             "indices = []: expected at least one triangle [i, j, k]".into(),
         ));
     }
     if let Some((k, t)) = indices
-        .get_ref()
         .iter()
         .enumerate()
         .find(|(_, t)| t.iter().any(|&i| i as usize >= nv))
     {
         return Err(cx.invalid(
-            indices.span(),
+            ispan,
             ctx,
             format!(
                 "triangle {} = {t:?} indexes past the {nv} vertices: expected indices from 0 to {}",
@@ -346,11 +371,11 @@ fn indexed(
             ))
         }
     };
-    if let Some(n) = &m.normals {
-        per_vertex("normals", n.span(), n.get_ref().len())?;
+    if let Some((n, span)) = &a.normals {
+        per_vertex("normals", span.clone(), n.len())?;
     }
-    if let Some(uv) = &m.uvs {
-        per_vertex("uvs", uv.span(), uv.get_ref().len())?;
+    if let Some((uv, span)) = &a.uvs {
+        per_vertex("uvs", span.clone(), uv.len())?;
     }
     let mat = m.material.as_ref();
     let diffuse_map = mat
@@ -363,15 +388,15 @@ fn indexed(
         });
     Ok(RawMesh {
         name: "vertices".into(),
-        positions: vertices.get_ref().clone(),
-        normals: m.normals.as_ref().map(|n| n.get_ref().clone()),
+        positions: vertices.to_vec(),
+        normals: a.normals.as_ref().map(|n| n.0.to_vec()),
         // Texture coordinates matter only with a texture (as an OBJ's `vt`).
-        texcoords: m
+        texcoords: a
             .uvs
             .as_ref()
             .filter(|_| diffuse_map.is_some())
-            .map(|uv| uv.get_ref().clone()),
-        indices: indices.get_ref().clone(),
+            .map(|uv| uv.0.to_vec()),
+        indices: indices.to_vec(),
         diffuse_map,
         ..Default::default()
     })

@@ -114,6 +114,34 @@ pub fn load_str_with_report(
     base_dir: &Path,
     file_name: &Path,
 ) -> Result<(Scene, LoadReport), SceneError> {
+    load_with_arrays(text, base_dir, file_name, &[])
+}
+
+/// The arrays of an indexed mesh handed to the loader beside the scene text (by
+/// [`super::SceneBuilder::build`]), so that large meshes are not written out and parsed
+/// back: mesh `mesh` (0-based) of the text has no geometry key and these as its
+/// `vertices`, `indices`, `normals` and `uvs`, checked exactly as those keys are.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshArrays {
+    /// The `[[mesh]]` entry they belong to, 0-based.
+    pub mesh: usize,
+    /// `vertices`.
+    pub vertices: Vec<[f64; 3]>,
+    /// `indices`.
+    pub indices: Vec<[u32; 3]>,
+    /// `normals`.
+    pub normals: Option<Vec<[f64; 3]>>,
+    /// `uvs`.
+    pub uvs: Option<Vec<[f64; 2]>>,
+}
+
+/// [`load_str_with_report`] with the arrays of some indexed meshes given beside the text.
+pub fn load_with_arrays(
+    text: &str,
+    base_dir: &Path,
+    file_name: &Path,
+    arrays: &[MeshArrays],
+) -> Result<(Scene, LoadReport), SceneError> {
     let cx = Cx {
         text,
         file: file_name,
@@ -155,7 +183,8 @@ pub fn load_str_with_report(
     let mut pending = Vec::with_capacity(desc.mesh.len());
     let mut total = 0u64;
     for (i, m) in desc.mesh.iter().enumerate() {
-        let p = mesh(&cx, base_dir, i, m, &mut report)?;
+        let given = arrays.iter().find(|a| a.mesh == i);
+        let p = mesh(&cx, base_dir, i, m, given, &mut report)?;
         // A scene-wide bound, checked after each mesh (each is bounded by the generators'
         // and the OBJ reader's own limits), so that many large meshes cannot exhaust memory.
         total += p.raws.iter().map(|r| r.indices.len() as u64).sum::<u64>();
