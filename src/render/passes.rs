@@ -139,7 +139,7 @@ pub const PASS_NAMES: [&str; 6] = [
 ];
 
 /// Writes `frame` and the passes `names` (of [`PASS_NAMES`]) as one OpenEXR file of 32-bit
-/// float channels, the image as `R`, `G`, `B` (times 2^exposure, as [`Frame::write`]
+/// float channels, the image as `R`, `G`, `B` (times 2^exposure, as [`Frame::write`](super::Frame::write)
 /// writes it) and each pass as a layer of channels named `PASS.CHANNEL` (`irradiance.light0`,
 /// `position.X`, `albedo.R`, `coverage.A`; the passes are written as computed, without the
 /// exposure), the naming compositors read as layers. Written through a temporary file
