@@ -214,15 +214,18 @@ def _mesh(prim, time, xf, conv, seen, UsdGeom, UsdShade) -> Optional[penumbra.Me
     # A mirroring transform turns the winding too.
     flip = left != (np.linalg.det(world[:3, :3]) < 0)
     # Fan triangulation over face corners: (first, k, k + 1).
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    tri = []
-    for s, n in zip(starts, counts):
-        for k in range(1, n - 1):
-            tri.append((s, s + k + 1, s + k) if flip else (s, s + k, s + k + 1))
-    if not tri:
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    per_face = np.maximum(counts - 2, 0)
+    if per_face.sum() == 0:
         _warn(seen, path, "mesh without a face of three or more corners; left out")
         return None
-    tri = np.array(tri, dtype=np.int64)
+    face = np.repeat(np.arange(len(counts)), per_face)
+    k = np.arange(len(face)) - np.repeat(np.cumsum(per_face) - per_face, per_face) + 1
+    first = starts[face]
+    if flip:
+        tri = np.stack([first, first + k + 1, first + k], axis=1)
+    else:
+        tri = np.stack([first, first + k, first + k + 1], axis=1)
     # Each face corner is a vertex of its own (the loader welds equal positions back), so
     # normals and st of any interpolation keep their values.
     corner_pos = _points(pts[idx], world)

@@ -279,3 +279,18 @@ def test_lights_normals_and_winding_follow_the_transform(tmp_path):
     # The camera looks down -z from (0, 0, 10): its default apertures give the height.
     assert camera.eye == (0.0, 0.0, 10.0) and camera.look_at == (0.0, 0.0, 9.0)
     assert camera.height == round(32 * 15.2908 / 20.955)
+
+
+def test_polygons_are_fanned_from_their_first_corner(tmp_path):
+    stage = Usd.Stage.CreateNew(str(tmp_path / "p.usda"))
+    m = UsdGeom.Mesh.Define(stage, "/m")
+    ring = [Gf.Vec3f(math.cos(a), math.sin(a), 0) for a in np.linspace(0, 2 * math.pi, 6)[:5]]
+    m.CreatePointsAttr([Gf.Vec3f(0, 0, 1), Gf.Vec3f(1, 0, 1), Gf.Vec3f(0, 1, 1)] + ring)
+    m.CreateFaceVertexCountsAttr([3, 5, 2])
+    m.CreateFaceVertexIndicesAttr([0, 1, 2, 3, 4, 5, 6, 7, 0, 1])
+    UsdGeom.Camera.Define(stage, "/c").AddTranslateOp().Set(Gf.Vec3d(0, 0, 10))
+    stage.GetRootLayer().Save()
+    _, _, (mesh,) = penumbra.usd.describe(str(tmp_path / "p.usda"))
+    # Face corners are vertices of their own: 3 + 5 + 2; the two-corner face gives none.
+    assert len(mesh.vertices) == 10
+    assert mesh.indices.tolist() == [[0, 1, 2], [3, 4, 5], [3, 5, 6], [3, 6, 7]]
