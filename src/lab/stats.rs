@@ -408,6 +408,8 @@ pub fn measure(shared: &Shared, opts: &StatsOptions) -> Result<(Vec<Row>, usize)
             let mut o = base.clone();
             (o.rob.sectors, o.rob.bands, o.grid) =
                 (r.opts.rob.sectors, r.opts.rob.bands, r.opts.grid);
+            // The paper's comparison: one structure a light, as the paper builds them.
+            o.light_rows = false;
             Method::Analytic {
                 selection: r.selection,
                 opts: o,
@@ -428,7 +430,14 @@ pub fn measure(shared: &Shared, opts: &StatsOptions) -> Result<(Vec<Row>, usize)
             // Counters and irradiance do not depend on the round (nor on the thread
             // count): keep the first round's.
             if round == 0 {
-                let bytes: usize = r.stats.builds.iter().flatten().map(|b| b.bytes).sum();
+                let bytes: usize = r
+                    .stats
+                    .builds
+                    .iter()
+                    .flatten()
+                    .filter(|b| b.shared_with.is_none())
+                    .map(|b| b.bytes)
+                    .sum();
                 results.push((r.irradiance, r.stats.counters, bytes));
             }
         }

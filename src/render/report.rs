@@ -60,10 +60,11 @@ impl RenderReport {
         let c = &self.shadows.counters;
         if c.receivers > 0 {
             s += &format!(
-                "  per pixel: spans tested {:.2}, passed the five formulas {:.2}, hid part of the light {:.2}\n",
+                "  per pixel: spans tested {:.2}, passed the five formulas {:.2}, hid part of the light {:.2}, met the light triangle {:.2}\n",
                 c.tested as f64 / px,
                 c.passed as f64 / px,
-                c.hid as f64 / px
+                c.hid as f64 / px,
+                c.clipped as f64 / px
             );
         }
         if self.shadows.rays > 0 {
@@ -75,6 +76,16 @@ impl RenderReport {
         }
         for (i, b) in self.shadows.builds.iter().enumerate() {
             match b {
+                Some(crate::visibility::BuildStats {
+                    shared_with: Some(first),
+                    ..
+                }) => {
+                    s += &format!(
+                        "  light {}: shares the buffer of light {} (one row of collinear lights)\n",
+                        i + 1,
+                        first + 1
+                    );
+                }
                 Some(b) => {
                     s += &format!(
                         "  light {}: {} triangles ({} culled, {} edge-on), {} pieces, {} spans, {} entries in {} cells, {:.1} MiB, built in {:.3} s\n",

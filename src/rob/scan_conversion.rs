@@ -381,6 +381,31 @@ impl SpanPlan {
                     }
                 }
             });
+        if let (Some(rs), true) = (filter, std::env::var_os("PB").is_some()) {
+            let mut nrec = vec![0u64; cells];
+            for &x in rs {
+                let p = frame.to_frame(x);
+                let r = p.x.hypot(p.y);
+                nrec[cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m) as usize] += 1;
+            }
+            let tot: f64 = (0..cells).map(|c| nrec[c] as f64 * counts[c] as f64).sum();
+            for thr in [100u64, 300, 1000, 3000] {
+                let sel: f64 = (0..cells)
+                    .filter(|&c| nrec[c] >= thr && counts[c] >= 64)
+                    .map(|c| nrec[c] as f64 * counts[c] as f64)
+                    .sum();
+                let ent: u64 = (0..cells)
+                    .filter(|&c| nrec[c] >= thr && counts[c] >= 64)
+                    .map(|c| counts[c] as u64)
+                    .sum();
+                eprintln!(
+                    "thr {thr}: walk share {:.3}, entries {} of {}",
+                    sel / tot,
+                    ent,
+                    counts.iter().map(|&c| c as u64).sum::<u64>()
+                );
+            }
+        }
         let entries: u64 = counts.iter().map(|&c| c as u64).sum();
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
         let pieces = Arc::new(pieces);
@@ -395,6 +420,7 @@ impl SpanPlan {
             bytes: 0,
             groups: 0,
             build_s: 0.0,
+            shared_with: None,
         };
         let mut plan = SpanPlan {
             frame,

@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::groups::{collinear_groups, LightGroup};
 use super::{PassOptions, Receiver, Selection, SelectionOptions, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
@@ -34,10 +35,13 @@ pub const CELL_BUDGET_BYTES: usize = 8 << 20;
 /// Analytic shadows of `receivers` in memory that does not grow with the number of
 /// lights: one light at a time, its occluders gathered (`occluders_for`, less the surfaces
 /// that hold it, `mounted`), its clipper built (`build_clipper`), every receiver queried
-/// and integrated, and all of it freed before the next light. The ray-oriented buffer's
-/// cells are in addition laid out a range of sectors at a time when they would hold more
-/// than `pass.cell_budget_bytes` (at least one sector's worth), each range queried by the
-/// receivers that read it; nothing in the result depends on the budget.
+/// and integrated, and all of it freed before the next light. A row of collinear lights
+/// (`groups`, where `SelectionOptions::light_rows`) is one such light: one clipper for
+/// the segment covering the row, queried once per receiver, each light integrating its own
+/// part of the visible intervals. The ray-oriented buffer's cells are in addition laid out
+/// a range of sectors at a time when they would hold more than `pass.cell_budget_bytes`
+/// (at least one sector's worth), each range queried by the receivers that read it;
+/// nothing in the result depends on the budget.
 ///
 /// `clipper` None: no occlusion at all (shadow mode `none`), every light whole.
 ///
@@ -51,182 +55,298 @@ pub fn irradiance(
     pass: &PassOptions,
 ) -> Result<ShadowResult, ResolutionError> {
     let lights = &scene.lights;
-    let nl = lights.len();
-    let nr = receivers.len();
-    let mut irradiance = vec![0.0; nr * nl];
-    let mut specular = vec![0.0; nr * nl];
-    let mut fraction = vec![0.0; nr * nl];
-    let mut intervals = pass.keep_intervals.then(|| vec![Vec::new(); nr * nl]);
-    let mut builds = Vec::with_capacity(nl);
-    let (mut build_s, mut query_s) = (0.0, 0.0);
-    let mut split = pass.split_timing.then_some((0.0, 0.0));
-    let mut counters = QueryCounters::default();
-    let (mut done, total) = (0u64, (nr * nl) as u64);
-    let progress = pass.progress;
-    progress(0, total);
-    // The receivers' points, gathered once, when the first buffer filters to them.
-    let points: std::sync::OnceLock<Vec<DVec3>> = std::sync::OnceLock::new();
-
-    for (li, light) in lights.iter().enumerate() {
+    let mut acc = Accumulator::new(receivers.len(), lights.len(), pass);
+    let rows = clipper.is_some_and(|(_, o)| o.light_rows);
+    let groups = if rows {
+        collinear_groups(lights)
+    } else {
+        (0..lights.len())
+            .map(|i| LightGroup::single(i, &lights[i]))
+            .collect()
+    };
+    for group in groups {
         let t = Instant::now();
-        let geom = LightGeometry::of(light);
         let occ = match clipper {
             // The surfaces holding the light hide none of it (see `mounted`).
-            Some(_) => {
-                super::mounted::without_holders(occluders_for(scene, light, receivers), light)
-            }
+            Some(_) => super::mounted::without_holders(
+                occluders_for(scene, &group.union, receivers),
+                &group.union,
+            ),
             None => Occluders::default(),
         };
-        // The clipper of this light, or one clipper per sector range with the receivers
-        // that read it; None: nothing can shadow any receiver.
-        let mut stats: Option<BuildStats> = None;
-        // Queries light li at the receivers `who` (None: all of them) and writes its column,
-        // in batches of whole chunks (the same chunks, so the same results, as one call)
-        // with a progress report after each; then the split passes, where asked.
-        let mut query = |clipper: Option<&dyn VisibleSet>, who: Option<&[u32]>| {
-            let t = Instant::now();
-            let n = who.map_or(nr, |w| w.len());
-            for b0 in (0..n).step_by(PROGRESS_BATCH) {
-                let b1 = (b0 + PROGRESS_BATCH).min(n);
-                let (rs, kx, who, at) = match who {
-                    None => (
-                        &receivers[b0..b1],
-                        pass.kernel_at.map(|k| &k[b0..b1]),
-                        None,
-                        b0 * nl,
-                    ),
-                    Some(w) => (receivers, pass.kernel_at, Some(&w[b0..b1]), 0),
-                };
-                let len = if who.is_none() {
-                    (b1 - b0) * nl
-                } else {
-                    nr * nl
-                };
-                counters += query_column(
-                    light,
-                    &geom,
-                    clipper,
-                    Targets {
-                        receivers: rs,
-                        kernel_at: kx,
-                        who,
-                    },
-                    Column {
-                        li,
-                        nl,
-                        irradiance: &mut irradiance[at..at + len],
-                        specular: &mut specular[at..at + len],
-                        fraction: &mut fraction[at..at + len],
-                        intervals: intervals.as_deref_mut().map(|v| &mut v[at..at + len]),
-                    },
+        let members: Vec<&LinearLight> = group.members.iter().map(|&i| &lights[i]).collect();
+        if members.len() > 1 && !super::mounted::same_holders(&occ, &group.union, &members) {
+            // A face holds one light of the row and not the row: light by light.
+            drop(occ);
+            for &i in &group.members {
+                let single = LightGroup::single(i, &lights[i]);
+                let t = Instant::now();
+                let occ = super::mounted::without_holders(
+                    occluders_for(scene, &lights[i], receivers),
+                    &lights[i],
                 );
-                done += (b1 - b0) as u64;
-                progress(done, total);
+                acc.group(scene, receivers, clipper, &single, occ, t)?;
             }
-            query_s += t.elapsed().as_secs_f64();
-            if let (Some((sel, vis)), Some(c)) = (split.as_mut(), clipper) {
-                let (s, v) = split_passes(c, receivers, who);
-                *sel += s;
-                *vis += v;
-            }
-        };
-        if occ.is_empty() {
-            build_s += t.elapsed().as_secs_f64();
-            query(None, None);
-            builds.push(None);
             continue;
         }
-        let Some((selection, opts)) = clipper else {
-            unreachable!("no clipper gathers no occluder")
+        acc.group(scene, receivers, clipper, &group, occ, t)?;
+    }
+    Ok(acc.finish())
+}
+
+/// The shadow pass's results and work as `irradiance` streams the lights.
+struct Accumulator<'p, 'a> {
+    pass: &'p PassOptions<'a>,
+    nr: usize,
+    nl: usize,
+    irradiance: Vec<f64>,
+    specular: Vec<f64>,
+    fraction: Vec<f64>,
+    intervals: Option<Vec<Vec<[f64; 2]>>>,
+    builds: Vec<Option<BuildStats>>,
+    build_s: f64,
+    query_s: f64,
+    split: Option<(f64, f64)>,
+    counters: QueryCounters,
+    done: u64,
+    /// The receivers' points, gathered once, when the first buffer filters to them.
+    points: std::sync::OnceLock<Vec<DVec3>>,
+}
+
+impl<'p, 'a> Accumulator<'p, 'a> {
+    fn new(nr: usize, nl: usize, pass: &'p PassOptions<'a>) -> Self {
+        (pass.progress)(0, (nr * nl) as u64);
+        Accumulator {
+            pass,
+            nr,
+            nl,
+            irradiance: vec![0.0; nr * nl],
+            specular: vec![0.0; nr * nl],
+            fraction: vec![0.0; nr * nl],
+            intervals: pass.keep_intervals.then(|| vec![Vec::new(); nr * nl]),
+            builds: vec![None; nl],
+            build_s: 0.0,
+            query_s: 0.0,
+            split: pass.split_timing.then_some((0.0, 0.0)),
+            counters: QueryCounters::default(),
+            done: 0,
+            points: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// One group of lights over its occluders `occ` (gathered since `t`): its clipper built,
+    /// every receiver queried and every light of the group integrated.
+    fn group(
+        &mut self,
+        scene: &Scene,
+        receivers: &[Receiver],
+        clipper: Option<(Selection, &SelectionOptions)>,
+        group: &LightGroup,
+        occ: Occluders,
+        t: Instant,
+    ) -> Result<(), ResolutionError> {
+        let members: Vec<Member> = group
+            .members
+            .iter()
+            .map(|&li| Member {
+                li,
+                light: &scene.lights[li],
+                geom: LightGeometry::of(&scene.lights[li]),
+            })
+            .collect();
+        let light = &group.union;
+        let Some((selection, opts)) = clipper.filter(|_| !occ.is_empty()) else {
+            self.build_s += t.elapsed().as_secs_f64();
+            self.query(receivers, group, &members, None, None);
+            return Ok(());
         };
-        match selection {
+        let stats = match selection {
             Selection::Rob => {
-                let filter = Rob::filters(&occ, nr)
-                    .then(|| points.get_or_init(|| receivers.par_iter().map(|r| r.x).collect()));
-                let plan = SpanPlan::new_owned(light, occ, &opts.rob, filter.map(|v| v.as_slice()));
+                let nr = self.nr;
+                let filter = Rob::filters(&occ, nr).then(|| {
+                    self.points
+                        .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
+                        .as_slice()
+                });
+                let plan = SpanPlan::new_owned(light, occ, &opts.rob, filter);
                 if plan.is_empty() {
-                    build_s += t.elapsed().as_secs_f64();
-                    query(None, None);
-                    builds.push(None);
-                    continue;
+                    self.build_s += t.elapsed().as_secs_f64();
+                    self.query(receivers, group, &members, None, None);
+                    return Ok(());
                 }
-                let ranges = plan.ranges(pass.cell_budget_bytes / ENTRY_BYTES);
-                // Receivers by the range of the sector they read, in receiver order; a
-                // point on the axis reads no cell and goes to the first range.
-                let by_range: Vec<Vec<u32>> = if ranges.len() == 1 {
-                    vec![Vec::new()]
-                } else {
-                    let mut range_of = vec![0u32; plan.sectors() as usize];
-                    for (k, r) in ranges.iter().enumerate() {
-                        for s in r.clone() {
-                            range_of[s as usize] = k as u32;
-                        }
-                    }
-                    let which: Vec<u32> = receivers
-                        .par_iter()
-                        .map(|r| plan.sector_of(r.x).map_or(0, |s| range_of[s as usize]))
-                        .collect();
-                    let mut v = vec![Vec::new(); ranges.len()];
-                    for (ri, &k) in which.iter().enumerate() {
-                        v[k as usize].push(ri as u32);
-                    }
-                    v
-                };
-                let mut held = 0usize;
-                let mut plan_build = t.elapsed().as_secs_f64();
-                for (range, who) in ranges.iter().zip(&by_range) {
-                    let t = Instant::now();
-                    let rob = plan.cells(range.clone());
-                    plan_build += t.elapsed().as_secs_f64();
-                    held = held.max(rob.stats().bytes);
-                    let who = (ranges.len() > 1).then_some(who.as_slice());
-                    query(Some(&rob), who);
-                }
-                let mut b = plan.stats().clone();
-                b.bytes = held;
-                b.groups = ranges.len();
-                b.build_s = plan_build;
-                build_s += plan_build;
-                stats = Some(b);
+                let mut build_s = t.elapsed().as_secs_f64();
+                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s);
+                b.build_s = build_s;
+                self.build_s += build_s;
+                Some(b)
             }
             _ => {
-                let clipper = build_clipper(light, &occ, selection, opts, None)?;
-                build_s += t.elapsed().as_secs_f64();
-                match &clipper {
-                    Some(c) => {
-                        stats = Some(c.build_stats());
-                        query(Some(c.as_ref()), None);
-                    }
-                    None => query(None, None),
+                let c = build_clipper(light, &occ, selection, opts, None)?;
+                self.build_s += t.elapsed().as_secs_f64();
+                let b = c.as_ref().map(|c| c.build_stats());
+                self.query(
+                    receivers,
+                    group,
+                    &members,
+                    c.as_deref().map(|c| c as _),
+                    None,
+                );
+                b
+            }
+        };
+        let first = group.members[0];
+        for &li in &group.members {
+            self.builds[li] = stats.clone().map(|mut b| {
+                b.shared_with = (li != first).then_some(first);
+                b
+            });
+        }
+        Ok(())
+    }
+
+    /// Lays out the plan's cells a range of sectors at a time (within the pass's cell
+    /// budget), each range queried by the receivers that read it; adds the layout time to
+    /// `build_s` and returns the build's statistics (the most bytes held at once).
+    fn query_plan(
+        &mut self,
+        receivers: &[Receiver],
+        group: &LightGroup,
+        members: &[Member],
+        plan: &SpanPlan,
+        build_s: &mut f64,
+    ) -> BuildStats {
+        let ranges = plan.ranges(self.pass.cell_budget_bytes / ENTRY_BYTES);
+        // Receivers by the range of the sector they read, in receiver order; a point on the
+        // axis reads no cell and goes to the first range.
+        let by_range: Vec<Vec<u32>> = if ranges.len() == 1 {
+            vec![Vec::new()]
+        } else {
+            let mut range_of = vec![0u32; plan.sectors() as usize];
+            for (k, r) in ranges.iter().enumerate() {
+                for s in r.clone() {
+                    range_of[s as usize] = k as u32;
                 }
             }
+            let which: Vec<u32> = receivers
+                .par_iter()
+                .map(|r| plan.sector_of(r.x).map_or(0, |s| range_of[s as usize]))
+                .collect();
+            let mut v = vec![Vec::new(); ranges.len()];
+            for (ri, &k) in which.iter().enumerate() {
+                v[k as usize].push(ri as u32);
+            }
+            v
+        };
+        let mut held = 0usize;
+        for (range, who) in ranges.iter().zip(&by_range) {
+            let t = Instant::now();
+            let rob = plan.cells(range.clone());
+            *build_s += t.elapsed().as_secs_f64();
+            held = held.max(rob.stats().bytes);
+            let who = (ranges.len() > 1).then_some(who.as_slice());
+            self.query(receivers, group, members, Some(&rob), who);
         }
-        builds.push(stats);
+        let mut b = plan.stats().clone();
+        b.bytes = held;
+        b.groups = ranges.len();
+        b
     }
-    Ok(ShadowResult {
-        lights: nl,
-        irradiance,
-        specular,
-        visible_fraction: fraction,
-        intervals,
-        stats: ShadowStats {
-            builds,
-            build_s,
-            query_s,
-            counters,
-            rays: 0,
-            select_s: split.map(|s| s.0),
-            visible_s: split.map(|s| s.1),
-        },
-    })
+
+    /// Queries `clipper` (None: no occluder) at the receivers `who` (None: all of them) and
+    /// writes the columns of the group's lights, in batches of whole chunks (the same
+    /// chunks, so the same results, as one call) with a progress report after each; then
+    /// the split passes, where asked.
+    fn query(
+        &mut self,
+        receivers: &[Receiver],
+        group: &LightGroup,
+        members: &[Member],
+        clipper: Option<&dyn VisibleSet>,
+        who: Option<&[u32]>,
+    ) {
+        let t = Instant::now();
+        let (nr, nl) = (self.nr, self.nl);
+        let n = who.map_or(nr, |w| w.len());
+        let kernel_at = self.pass.kernel_at;
+        for b0 in (0..n).step_by(PROGRESS_BATCH) {
+            let b1 = (b0 + PROGRESS_BATCH).min(n);
+            let (rs, kx, who, at, len) = match who {
+                None => (
+                    &receivers[b0..b1],
+                    kernel_at.map(|k| &k[b0..b1]),
+                    None,
+                    b0 * nl,
+                    (b1 - b0) * nl,
+                ),
+                Some(w) => (receivers, kernel_at, Some(&w[b0..b1]), 0, nr * nl),
+            };
+            self.counters += query_column(
+                members,
+                group,
+                clipper,
+                Targets {
+                    receivers: rs,
+                    kernel_at: kx,
+                    who,
+                },
+                Column {
+                    nl,
+                    irradiance: &mut self.irradiance[at..at + len],
+                    specular: &mut self.specular[at..at + len],
+                    fraction: &mut self.fraction[at..at + len],
+                    intervals: self.intervals.as_deref_mut().map(|v| &mut v[at..at + len]),
+                },
+            );
+            self.done += ((b1 - b0) * members.len()) as u64;
+            (self.pass.progress)(self.done, (nr * nl) as u64);
+        }
+        self.query_s += t.elapsed().as_secs_f64();
+        if let (Some((sel, vis)), Some(c)) = (self.split.as_mut(), clipper) {
+            let (s, v) = split_passes(c, receivers, who);
+            *sel += s;
+            *vis += v;
+        }
+    }
+
+    fn finish(self) -> ShadowResult {
+        ShadowResult {
+            lights: self.nl,
+            irradiance: self.irradiance,
+            specular: self.specular,
+            visible_fraction: self.fraction,
+            intervals: self.intervals,
+            stats: ShadowStats {
+                builds: self.builds,
+                build_s: self.build_s,
+                query_s: self.query_s,
+                counters: self.counters,
+                rays: 0,
+                select_s: self.split.map(|s| s.0),
+                visible_s: self.split.map(|s| s.1),
+            },
+        }
+    }
 }
 
 /// Receivers a light queries between two progress reports: whole chunks (so that batching
 /// changes no chunk, and no result), about 75 reports per light on a 640 x 480 image.
 const PROGRESS_BATCH: usize = 16 * CHUNK;
 
-/// A query's visible intervals and its coherence hint (`VisibleSet::visible_coherent`).
-type Scratch = (Vec<[f64; 2]>, Vec<u32>);
+/// A query's visible intervals, its coherence hint (`VisibleSet::visible_coherent`) and
+/// one light's part of the intervals (`LightGroup::restrict`).
+type Scratch = (Vec<[f64; 2]>, Vec<u32>, Vec<[f64; 2]>);
+
+/// Where `query_column` hands a light's visible intervals (by its place in the group) when
+/// they are kept.
+type KeepFn<'k> = dyn FnMut(usize, &[[f64; 2]]) + 'k;
+
+/// One light of a group as `query_column` integrates it.
+struct Member<'l> {
+    /// Its index in the scene: its column.
+    li: usize,
+    light: &'l LinearLight,
+    geom: LightGeometry,
+}
 
 /// The receivers one call of `query_column` serves: `who` (indices into `receivers`) or,
 /// when None, all of them; the irradiance kernel of receiver i is evaluated at
@@ -238,9 +358,9 @@ struct Targets<'t> {
     who: Option<&'t [u32]>,
 }
 
-/// Where one light's results go: entry `ri * nl + li` of the receiver-major arrays.
+/// Where the results go: entry `ri * nl + li` of the receiver-major arrays, for the
+/// group's lights li.
 struct Column<'c> {
-    li: usize,
     nl: usize,
     irradiance: &'c mut [f64],
     specular: &'c mut [f64],
@@ -248,36 +368,55 @@ struct Column<'c> {
     intervals: Option<&'c mut [Vec<[f64; 2]>]>,
 }
 
-/// One light's E, S (`evaluate`), visible fraction and (where kept) visible intervals at
-/// the receivers of `to`, written into `col`; with no clipper the light is unoccluded. In
-/// parallel over fixed chunks of receivers, each computed alone, so that nothing depends
-/// on the thread count.
+/// The E, S (`evaluate`), visible fraction and (where kept) visible intervals of the
+/// group's lights `members` at the receivers of `to`, written into `col`: the group's
+/// clipper queried once per receiver, each light integrating its part; with no clipper
+/// every light is unoccluded. In parallel over fixed chunks of receivers, each computed
+/// alone, so that nothing depends on the thread count.
 fn query_column(
-    light: &LinearLight,
-    geom: &LightGeometry,
+    members: &[Member],
+    group: &LightGroup,
     clipper: Option<&dyn VisibleSet>,
     to: Targets,
     col: Column,
 ) -> QueryCounters {
     let receivers = to.receivers;
-    // E, S and the visible fraction of receiver ri.
-    let one = |ri: usize, (scratch, hint): &mut Scratch, c: &mut QueryCounters| -> [f64; 3] {
+    let k = members.len();
+    // E, S and the visible fraction of receiver ri from each light of the group, into
+    // `out` (k entries); its intervals, light by light, to `keep` where given.
+    let one = |ri: usize,
+               (visible, hint, part): &mut Scratch,
+               c: &mut QueryCounters,
+               out: &mut [[f64; 3]],
+               mut keep: Option<&mut KeepFn>| {
         let r = &receivers[ri];
         match clipper {
-            Some(v) => v.visible_coherent(r.x, scratch, c, hint),
+            Some(v) => v.visible_coherent(r.x, visible, c, hint),
             None => {
-                scratch.clear();
-                scratch.push([0.0, 1.0]);
+                visible.clear();
+                visible.push([0.0, 1.0]);
             }
         }
-        let (e, sp) = match to.kernel_at {
-            Some(k) => evaluate(light, geom, &Receiver { x: k[ri], ..*r }, scratch),
-            None => evaluate(light, geom, r, scratch),
+        let r = match to.kernel_at {
+            Some(kx) => Receiver { x: kx[ri], ..*r },
+            None => *r,
         };
-        [e, sp, scratch.iter().map(|iv| iv[1] - iv[0]).sum()]
+        for (m, (o, mem)) in out.iter_mut().zip(members).enumerate() {
+            let ivs: &[[f64; 2]] = if k == 1 {
+                visible
+            } else {
+                group.restrict(m, visible, part);
+                part
+            };
+            let (e, sp) = evaluate(mem.light, &mem.geom, &r, ivs);
+            *o = [e, sp, ivs.iter().map(|iv| iv[1] - iv[0]).sum()];
+            if let Some(keep) = keep.as_deref_mut() {
+                keep(m, ivs);
+            }
+        }
     };
-    let fresh = || (Vec::new(), Vec::new());
-    let (li, nl) = (col.li, col.nl.max(1));
+    let fresh = || (Vec::new(), Vec::new(), Vec::new());
+    let nl = col.nl.max(1);
     let keep = col.intervals.is_some();
     let add = |mut a: QueryCounters, b: QueryCounters| {
         a += b;
@@ -298,15 +437,22 @@ fn query_column(
                 .enumerate()
                 .map_init(fresh, |scratch, (ch, (((e, sp), f), iv))| {
                     let mut c = QueryCounters::default();
+                    let mut out = vec![[0.0; 3]; k];
                     // A run per chunk: the chunks are fixed, so nothing depends on the
                     // thread count.
                     scratch.1.clear();
                     let r0 = ch * CHUNK;
                     for i in 0..CHUNK.min(receivers.len() - r0) {
-                        let k = i * nl + li;
-                        [e[k], sp[k], f[k]] = one(r0 + i, scratch, &mut c);
-                        if let Some(iv) = iv.as_deref_mut() {
-                            iv[k] = scratch.0.clone();
+                        let mut put = |m: usize, v: &[[f64; 2]]| {
+                            if let Some(iv) = iv.as_deref_mut() {
+                                iv[i * nl + members[m].li] = v.to_vec();
+                            }
+                        };
+                        let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
+                        one(r0 + i, scratch, &mut c, &mut out, keep);
+                        for (m, v) in members.iter().zip(&out) {
+                            let at = i * nl + m.li;
+                            [e[at], sp[at], f[at]] = *v;
                         }
                     }
                     c
@@ -321,17 +467,19 @@ fn query_column(
                 .map_init(fresh, |scratch, ch| {
                     let mut c = QueryCounters::default();
                     let mut kept = Vec::new();
+                    let mut v = vec![[0.0; 3]; ch.len() * k];
                     scratch.1.clear();
-                    let v = ch
-                        .iter()
-                        .map(|&ri| {
-                            let ef = one(ri as usize, scratch, &mut c);
-                            if keep {
-                                kept.push(scratch.0.clone());
-                            }
-                            ef
-                        })
-                        .collect();
+                    for (i, &ri) in ch.iter().enumerate() {
+                        let mut put = |_: usize, iv: &[[f64; 2]]| kept.push(iv.to_vec());
+                        let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
+                        one(
+                            ri as usize,
+                            scratch,
+                            &mut c,
+                            &mut v[i * k..(i + 1) * k],
+                            keep,
+                        );
+                    }
                     (v, kept, c)
                 })
                 .collect();
@@ -340,11 +488,13 @@ fn query_column(
             for (ch, (v, kept, pc)) in who.chunks(CHUNK).zip(parts) {
                 c += pc;
                 let mut kept = kept.into_iter();
-                for (&ri, [e, sp, f]) in ch.iter().zip(v) {
-                    let k = ri as usize * nl + li;
-                    (col.irradiance[k], col.specular[k], col.fraction[k]) = (e, sp, f);
-                    if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
-                        ivs[k] = iv;
+                for (&ri, vs) in ch.iter().zip(v.chunks(k)) {
+                    for (m, &[e, sp, f]) in members.iter().zip(vs) {
+                        let at = ri as usize * nl + m.li;
+                        (col.irradiance[at], col.specular[at], col.fraction[at]) = (e, sp, f);
+                        if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
+                            ivs[at] = iv;
+                        }
                     }
                 }
             }
@@ -385,7 +535,7 @@ fn split_passes(
         .par_chunks(CHUNK)
         .map_init(
             || (Vec::new(), Vec::new()),
-            |(scratch, hint): &mut Scratch, ch| {
+            |(scratch, hint): &mut (Vec<[f64; 2]>, Vec<u32>), ch| {
                 let mut c = QueryCounters::default();
                 hint.clear();
                 for &ri in ch {

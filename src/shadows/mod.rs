@@ -3,6 +3,7 @@
 //! integrated in closed form) or by Embree point sampling.
 
 pub mod analytic;
+pub mod groups;
 pub mod mounted;
 pub mod sampled;
 
@@ -108,6 +109,10 @@ pub struct SelectionOptions {
     pub rob: RobOptions,
     /// Voxels per axis of the 3D grid (grid and combined).
     pub grid: u32,
+    /// Rows of collinear lights share one clipper, built and queried once for the row
+    /// (`groups`); off, every light has its own (the paper's comparison, `penumbra stats`).
+    /// The visible intervals are the same either way, to rounding.
+    pub light_rows: bool,
 }
 
 impl Default for SelectionOptions {
@@ -115,6 +120,7 @@ impl Default for SelectionOptions {
         SelectionOptions {
             rob: RobOptions::default(),
             grid: crate::limits::DEFAULT_GRID,
+            light_rows: true,
         }
     }
 }
@@ -133,6 +139,7 @@ impl SelectionOptions {
                 outside: vec![scene.camera.eye],
             },
             grid,
+            light_rows: true,
         }
     }
 

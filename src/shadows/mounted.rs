@@ -9,6 +9,7 @@
 //! chance of rounding.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::light::LinearLight;
 use crate::visibility::Occluders;
@@ -56,6 +57,21 @@ pub fn without_holders(mut occ: Occluders, light: &LinearLight) -> Occluders {
     occ.tris.retain(|_| *k.next().unwrap_or(&true));
     occ.mesh_of.retain(|_| *m.next().unwrap_or(&true));
     occ
+}
+
+/// Whether every triangle of `occ` holds `union` exactly when it holds each of `members`
+/// (see `holds`): then dropping the union's holders drops each member's, and one clipper
+/// of the union answers for them all (`groups`). Each test's tolerance is relative to its
+/// own coordinates, so a face tilted through one light of a row can hold that light and not
+/// the whole row: such a row is answered light by light.
+pub fn same_holders(occ: &Occluders, union: &LinearLight, members: &[&LinearLight]) -> bool {
+    let o = occ.origin;
+    let (ua, ub) = (union.a - o, union.b - o);
+    let ends: Vec<(DVec3, DVec3)> = members.iter().map(|l| (l.a - o, l.b - o)).collect();
+    occ.tris.par_iter().all(|t| {
+        let u = holds(t, ua, ub);
+        ends.iter().all(|&(a, b)| holds(t, a, b) == u)
+    })
 }
 
 #[cfg(test)]

@@ -32,6 +32,10 @@ pub struct BuildStats {
     pub groups: usize,
     /// Wall time of the build, seconds.
     pub build_s: f64,
+    /// Where a row of collinear lights shares one structure (`shadows::groups`): for every
+    /// light of the row but the first, the index of the first, whose statistics these are
+    /// (counted once, there); None for a light with a structure of its own.
+    pub shared_with: Option<usize>,
 }
 
 /// Per-query counters, summed over receivers by the caller.
