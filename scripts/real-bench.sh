@@ -73,7 +73,7 @@ for entry in "${scenes[@]}"; do
   # Summary lines of the analytic render: "light K: T triangles (...)" per light and
   # "per pixel: spans tested X, passed the five formulas Y, hid part of the light Z".
   tris=$(grep -m1 -oE '^ *light 1: [0-9]+ triangles' "$d/render-analytic.log" | grep -oE '[0-9]+ triangles' | cut -d' ' -f1)
-  lights=$(grep -cE '^ *light [0-9]+: [0-9]+ triangles' "$d/render-analytic.log" || true)
+  lights=$(grep -cE '^ *light [0-9]+: ' "$d/render-analytic.log" || true)
   counters=$(sed -nE 's/.*per pixel: spans tested ([0-9.]+), passed the five formulas ([0-9.]+), hid part of the light ([0-9.]+).*/\1 \2 \3/p' "$d/render-analytic.log" | head -n1)
   rss_a=$(tail -n1 "$d/rss-analytic.txt")
   rss_s=$(tail -n1 "$d/rss-sampled.txt")
