@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The "Performance" measurements of the README, rerunnable: for each scene, one
+# The "Performance" measurements of docs/results.md, rerunnable: for each scene, one
 # `penumbra compare` run (analytic against Embree stratified sampling at N = 1..1024, medians
 # of 3, all cores), then `penumbra scaling`. Prints, per scene:
 #   target 1: analytic shadow time / Embree shadow time at N = 16 (<= 1 is met);

@@ -65,33 +65,42 @@ fn minimal_scene_loads_with_defaults() {
     assert!(r.warnings.is_empty());
 }
 
-/// ```toml blocks of the docs: complete scenes load (paths from the repository root);
-/// those whose first line starts with `# fragment` must at least be valid TOML.
+/// ```toml blocks of the docs (the scene format and the README): complete scenes load
+/// without a warning (paths from the repository root); those whose first line starts with
+/// `# fragment` must at least be valid TOML. The scene format's complete example is the red
+/// cube on a floor, checked key by key.
 #[test]
 fn documented_scenes_load() {
-    let md = std::fs::read_to_string(repo().join("README.md")).unwrap();
-    let mut complete = 0;
-    let mut rest = md.as_str();
-    while let Some(start) = rest.find("```toml\n") {
-        let body = &rest[start + 8..];
-        let end = body.find("```").expect("closed code block");
-        let block = &body[..end];
-        rest = &body[end + 3..];
-        if block.trim_start().starts_with("# fragment") {
-            block
-                .parse::<toml::Table>()
-                .unwrap_or_else(|e| panic!("fragment is not TOML: {e}\n{block}"));
-            continue;
+    for (doc, least) in [("docs/scene-format.md", 1), ("README.md", 0)] {
+        let md = std::fs::read_to_string(repo().join(doc)).unwrap();
+        let mut complete = 0;
+        let mut rest = md.as_str();
+        while let Some(start) = rest.find("```toml\n") {
+            let body = &rest[start + 8..];
+            let end = body.find("```").expect("closed code block");
+            let block = &body[..end];
+            rest = &body[end + 3..];
+            if block.trim_start().starts_with("# fragment") {
+                block
+                    .parse::<toml::Table>()
+                    .unwrap_or_else(|e| panic!("{doc}: fragment is not TOML: {e}\n{block}"));
+                continue;
+            }
+            complete += 1;
+            let (s, r) = load_str_with_report(block, &repo(), Path::new(doc))
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(r.warnings.is_empty(), "{doc}: {:?}", r.warnings);
+            if block.contains("tests/data/cube.obj") {
+                assert_eq!(s.meshes.len(), 2);
+                assert!(s.meshes[1].closed);
+                assert_eq!(s.meshes[1].albedo, [0.9, 0.1, 0.2]);
+            }
         }
-        complete += 1;
-        let (s, r) = load_str_with_report(block, &repo(), Path::new("README.md"))
-            .unwrap_or_else(|e| panic!("{e}"));
-        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
-        assert_eq!(s.meshes.len(), 2);
-        assert!(s.meshes[1].closed);
-        assert_eq!(s.meshes[1].albedo, [0.9, 0.1, 0.2]);
+        assert!(
+            complete >= least,
+            "{doc}: {complete} complete example scenes"
+        );
     }
-    assert_eq!(complete, 1, "exactly one complete example scene");
 }
 
 #[test]

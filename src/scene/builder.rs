@@ -25,7 +25,7 @@ use super::{load_str, Sampling, Scene, SceneError, ShadowMode};
 pub const BUILT_SCENE: &str = "<scene built in code>";
 
 /// Builds a [`Scene`] by calls; [`SceneBuilder::build`] validates it as the loader
-/// validates a scene file (README, "Scene files"), and its errors name the key at fault.
+/// validates a scene file (docs/scene-format.md), and its errors name the key at fault.
 #[derive(Clone, Debug)]
 pub struct SceneBuilder {
     camera: Table,

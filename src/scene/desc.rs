@@ -1,4 +1,4 @@
-//! The serde description of a scene file, exactly as written (see `README.md`).
+//! The serde description of a scene file, exactly as written (see `docs/scene-format.md`).
 //!
 //! Every table denies unknown keys, so that a misspelled key is an error rather than a
 //! silently ignored setting. Values that are validated after parsing are wrapped in

@@ -1,8 +1,8 @@
 //! Every number the loader reads from an OBJ or MTL file, checked in one place: [`FIELDS`]
 //! says, per keyword, how many numbers its line takes, the range they must lie in and what
 //! happens otherwise, and [`read`] applies it. The OBJ validation pass and the MTL reader
-//! both go through [`read`], so that one policy holds for all of them (README, "Error
-//! messages and limits", has the same table).
+//! both go through [`read`], so that one policy holds for all of them (docs/scene-format.md,
+//! "Error messages and limits", has the same table).
 //!
 //! Numbers are parsed as f32, as the meshes store them: `1e39` is infinite, like `inf`.
 

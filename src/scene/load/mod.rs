@@ -1,4 +1,4 @@
-//! The scene loader: TOML scene files (`README.md`) with inline triangles,
+//! The scene loader: TOML scene files (`docs/scene-format.md`) with inline triangles,
 //! OBJ/MTL files and procedural generators.
 //!
 //! Every error names the scene file, the line and column of the offending value where
