@@ -55,6 +55,11 @@ impl ObjError {
 
 /// Reads, validates and triangulates `path`. Warnings (missing or bad MTL, dropped
 /// normals) are appended to `warnings`.
+///
+/// The phases, in order: read and validate the text (line-numbered errors), parse it with
+/// tobj and its material libraries with our reader ([`parse`]), report the libraries'
+/// warnings and failures, convert each tobj model ([`raw_model`]), report what was found
+/// per group once per file ([`GroupFindings::report`]), and refuse a file without faces.
 pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>, ObjError> {
     let text =
         crate::files::read_text(path, crate::files::MAX_OBJ_BYTES).map_err(|e| ObjError {
@@ -64,11 +69,77 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
     validate(&text, path, warnings)?;
 
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let parsed = parse(&text, &dir)?;
+    warnings.extend(parsed.mtl_warnings);
+    for (mtl, why) in parsed.mtl_failures {
+        warnings.push(format!(
+            "OBJ file {}: material library {} could not be loaded ({why}); using the scene's albedo, or the default grey where it sets none",
+            path.display(),
+            mtl.display()
+        ));
+    }
+    // Material id -> (its MTL file, the material).
+    let materials: Vec<(&Path, &mtl::Material)> = parsed
+        .libraries
+        .iter()
+        .flat_map(|(f, ms)| ms.iter().map(move |m| (f.as_path(), m)))
+        .collect();
+
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "obj".to_string());
+    let mut findings = GroupFindings::default();
+    let mut out = Vec::with_capacity(parsed.models.len());
+    for model in parsed.models {
+        out.push(raw_model(model, &stem, &materials, &mut findings)?);
+    }
+    findings.report(path, warnings);
+    if out.iter().all(|m| m.indices.is_empty()) {
+        return Err(ObjError {
+            line: None,
+            message: "no faces: expected at least one `f` line with 3 or more vertices".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// The first three of `names` in backquotes, and how many more there are: "`a`, `b`, `c`
+/// and 4 more". Warnings about many groups or meshes name a few, not all.
+pub(super) fn first_names(names: &[&str]) -> String {
+    const SHOWN: usize = 3;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s += &format!(" and {} more", names.len() - SHOWN);
+    }
+    s
+}
+
+/// What tobj made of a validated OBJ text, with the material libraries it asked for.
+struct Parsed {
+    /// tobj's models, one per group and material.
+    models: Vec<tobj::Model>,
+    /// Each loaded MTL file with its materials, in load order: tobj appends the libraries'
+    /// materials in that order, so that its material ids index the concatenation. Texture
+    /// paths are relative to the MTL file that names them.
+    libraries: Vec<(PathBuf, Vec<mtl::Material>)>,
+    /// The MTL reader's warnings (bad numbers), in the order read.
+    mtl_warnings: Vec<String>,
+    /// The libraries that could not be loaded, and why.
+    mtl_failures: Vec<(PathBuf, String)>,
+}
+
+/// Parses `text` (already validated) with tobj, triangulated with one index per corner;
+/// the MTL files it names (relative to `dir`) are read by our reader, and tobj is given
+/// only their material names. A library that fails is recorded, not an error.
+fn parse(text: &str, dir: &Path) -> Result<Parsed, ObjError> {
     let mtl_failures: RefCell<Vec<(PathBuf, String)>> = RefCell::new(Vec::new());
     let mtl_warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
-    // Each loaded MTL file with its materials, in load order: tobj appends the libraries'
-    // materials in that order, so that its material ids index the concatenation. Texture
-    // paths are relative to the MTL file that names them.
     let libraries: RefCell<Vec<(PathBuf, Vec<mtl::Material>)>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         single_index: true,
@@ -111,168 +182,170 @@ pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>
         line: None,
         message: format!("malformed OBJ ({e}): expected a valid Wavefront OBJ file"),
     })?;
-    warnings.extend(mtl_warnings.into_inner());
-    for (mtl, why) in mtl_failures.into_inner() {
-        warnings.push(format!(
-            "OBJ file {}: material library {} could not be loaded ({why}); using the scene's albedo, or the default grey where it sets none",
-            path.display(),
-            mtl.display()
-        ));
-    }
-    // Material id -> (its MTL file, the material).
-    let libraries = libraries.into_inner();
-    let materials: Vec<(&Path, &mtl::Material)> = libraries
-        .iter()
-        .flat_map(|(f, ms)| ms.iter().map(move |m| (f.as_path(), m)))
-        .collect();
-    // Per-group findings, reported once per OBJ file (a file of 42 groups gives one
-    // warning, not 42): what, and the groups concerned.
-    let mut missing_normals: Vec<String> = Vec::new();
-    let mut missing_uvs: Vec<String> = Vec::new();
-    let mut emissive: Vec<String> = Vec::new();
+    Ok(Parsed {
+        models,
+        libraries: libraries.into_inner(),
+        mtl_warnings: mtl_warnings.into_inner(),
+        mtl_failures: mtl_failures.into_inner(),
+    })
+}
 
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "obj".to_string());
-    let mut out = Vec::with_capacity(models.len());
-    for model in models {
-        let m = model.mesh;
-        let name = if model.name.is_empty() || model.name == "unnamed_object" {
-            stem.clone()
-        } else {
-            model.name
+/// Per-group findings, reported once per OBJ file (a file of 42 groups gives one warning,
+/// not 42): the groups concerned by each.
+#[derive(Default)]
+struct GroupFindings {
+    /// Groups some of whose vertices lack a normal (all their normals are generated).
+    missing_normals: Vec<String>,
+    /// Textured groups some of whose vertices lack texture coordinates (they use Kd).
+    missing_uvs: Vec<String>,
+    /// Groups whose material emits (`Ke`), with the material's name.
+    emissive: Vec<String>,
+}
+
+impl GroupFindings {
+    /// One warning per kind of finding, naming the first few groups.
+    fn report(self, path: &Path, warnings: &mut Vec<String>) {
+        let groups = |names: &[String]| -> String {
+            first_names(&names.iter().map(String::as_str).collect::<Vec<_>>())
         };
-        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
-            return Err(ObjError {
-                line: None,
-                message: format!(
-                    "model `{name}`: inconsistent vertex data: expected whole triangles"
-                ),
-            });
+        if !self.missing_normals.is_empty() {
+            warnings.push(format!(
+                "OBJ file {}: {} group(s) have vertices without a normal ({}); their normals are generated instead",
+                path.display(),
+                self.missing_normals.len(),
+                groups(&self.missing_normals)
+            ));
         }
-        let nv = m.positions.len() / 3;
-        let positions: Vec<[f64; 3]> = m
-            .positions
-            .chunks_exact(3)
-            .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
-            .collect();
-        let mut indices = Vec::with_capacity(m.indices.len() / 3);
-        for t in m.indices.chunks_exact(3) {
-            for &i in t {
-                if i as usize >= nv {
-                    return Err(ObjError {
-                        line: None,
-                        message: format!(
-                            "model `{name}`: a face refers to vertex {} but the model has {nv}: expected indices of existing vertices",
-                            i as u64 + 1
-                        ),
-                    });
-                }
-            }
-            indices.push([t[0], t[1], t[2]]);
+        if !self.missing_uvs.is_empty() {
+            warnings.push(format!(
+                "OBJ file {}: {} textured group(s) have vertices without texture coordinates ({}); they use the Kd colour",
+                path.display(),
+                self.missing_uvs.len(),
+                groups(&self.missing_uvs)
+            ));
         }
-        let normals = if m.normals.is_empty() {
-            None
-        } else if m.normals.len() != m.positions.len() {
-            missing_normals.push(name.clone());
-            None
-        } else {
-            Some(
-                m.normals
-                    .chunks_exact(3)
-                    .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
-                    .collect(),
-            )
-        };
-        let material = m.material_id.and_then(|i| materials.get(i)).copied();
-        let diffuse_map = material.and_then(|(file, mat)| {
-            let (tex, line) = mat.map_kd.as_ref()?;
-            let mtl_dir = file.parent().unwrap_or(Path::new(""));
-            Some(TextureRef {
-                path: mtl_dir.join(tex),
-                mtl: file.to_path_buf(),
-                line: *line,
-            })
-        });
-        let texcoords = if diffuse_map.is_none() {
-            None
-        } else if m.texcoords.len() != nv * 2 {
-            missing_uvs.push(name.clone());
-            None
-        } else {
-            Some(
-                m.texcoords
-                    .chunks_exact(2)
-                    .map(|c| [c[0] as f64, c[1] as f64])
-                    .collect(),
-            )
-        };
-        // The MTL reader checked every number (fields::FIELDS): these are in range.
-        let (kd, ks, ns) = match material {
-            Some((_, mat)) => (mat.kd, mat.ks, mat.ns),
-            None => (None, None, None),
-        };
-        if let Some((_, mat)) = material {
-            if mat.ke.is_some_and(|ke| ke.iter().any(|c| *c > 0.0)) {
-                emissive.push(format!("`{name}` (material `{}`)", mat.name));
-            }
+        if !self.emissive.is_empty() {
+            warnings.push(format!(
+                "OBJ file {}: emissive material (Ke) on {}: emission from meshes is not part of the light model (only [[light]] segments emit); rendered as a diffuse surface",
+                path.display(),
+                self.emissive.join(", ")
+            ));
         }
-        out.push(RawModel {
-            name,
-            positions,
-            normals,
-            texcoords,
-            indices,
-            kd,
-            diffuse_map,
-            ks,
-            ns,
-        });
     }
-    let groups = |names: &[String]| -> String {
-        const SHOWN: usize = 3;
-        let mut s = names
-            .iter()
-            .take(SHOWN)
-            .map(|n| format!("`{n}`"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if names.len() > SHOWN {
-            s += &format!(" and {} more", names.len() - SHOWN);
-        }
-        s
+}
+
+/// One tobj model as a [`RawModel`]: its name (the file's `stem` when it has none), its
+/// triangles checked against its vertices, its normals and texture coordinates where
+/// every vertex has them, and its material's colours and texture.
+fn raw_model(
+    model: tobj::Model,
+    stem: &str,
+    materials: &[(&Path, &mtl::Material)],
+    findings: &mut GroupFindings,
+) -> Result<RawModel, ObjError> {
+    let m = model.mesh;
+    let name = if model.name.is_empty() || model.name == "unnamed_object" {
+        stem.to_string()
+    } else {
+        model.name
     };
-    if !missing_normals.is_empty() {
-        warnings.push(format!(
-            "OBJ file {}: {} group(s) have vertices without a normal ({}); their normals are generated instead",
-            path.display(),
-            missing_normals.len(),
-            groups(&missing_normals)
-        ));
+    let (positions, indices) = triangles(&m, &name)?;
+    let nv = positions.len();
+    let normals = if m.normals.is_empty() {
+        None
+    } else if m.normals.len() != m.positions.len() {
+        findings.missing_normals.push(name.clone());
+        None
+    } else {
+        Some(
+            m.normals
+                .chunks_exact(3)
+                .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
+                .collect(),
+        )
+    };
+    let material = m.material_id.and_then(|i| materials.get(i)).copied();
+    let diffuse_map = material.and_then(|(file, mat)| {
+        let (tex, line) = mat.map_kd.as_ref()?;
+        let mtl_dir = file.parent().unwrap_or(Path::new(""));
+        Some(TextureRef {
+            path: mtl_dir.join(tex),
+            mtl: file.to_path_buf(),
+            line: *line,
+        })
+    });
+    let texcoords = if diffuse_map.is_none() {
+        None
+    } else if m.texcoords.len() != nv * 2 {
+        findings.missing_uvs.push(name.clone());
+        None
+    } else {
+        Some(
+            m.texcoords
+                .chunks_exact(2)
+                .map(|c| [c[0] as f64, c[1] as f64])
+                .collect(),
+        )
+    };
+    // The MTL reader checked every number (fields::FIELDS): these are in range.
+    let (kd, ks, ns) = match material {
+        Some((_, mat)) => (mat.kd, mat.ks, mat.ns),
+        None => (None, None, None),
+    };
+    if let Some((_, mat)) = material {
+        if mat.ke.is_some_and(|ke| ke.iter().any(|c| *c > 0.0)) {
+            findings
+                .emissive
+                .push(format!("`{name}` (material `{}`)", mat.name));
+        }
     }
-    if !missing_uvs.is_empty() {
-        warnings.push(format!(
-            "OBJ file {}: {} textured group(s) have vertices without texture coordinates ({}); they use the Kd colour",
-            path.display(),
-            missing_uvs.len(),
-            groups(&missing_uvs)
-        ));
-    }
-    if !emissive.is_empty() {
-        warnings.push(format!(
-            "OBJ file {}: emissive material (Ke) on {}: emission from meshes is not part of the light model (only [[light]] segments emit); rendered as a diffuse surface",
-            path.display(),
-            emissive.join(", ")
-        ));
-    }
-    if out.iter().all(|m| m.indices.is_empty()) {
+    Ok(RawModel {
+        name,
+        positions,
+        normals,
+        texcoords,
+        indices,
+        kd,
+        diffuse_map,
+        ks,
+        ns,
+    })
+}
+
+/// A model's vertex positions and its triangles (indices into them).
+type Triangles = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+/// The positions of a tobj mesh in f64 and its triangles, every index checked against
+/// them (model `name` in the errors).
+fn triangles(m: &tobj::Mesh, name: &str) -> Result<Triangles, ObjError> {
+    if !m.positions.len().is_multiple_of(3) || !m.indices.len().is_multiple_of(3) {
         return Err(ObjError {
             line: None,
-            message: "no faces: expected at least one `f` line with 3 or more vertices".into(),
+            message: format!("model `{name}`: inconsistent vertex data: expected whole triangles"),
         });
     }
-    Ok(out)
+    let nv = m.positions.len() / 3;
+    let positions: Vec<[f64; 3]> = m
+        .positions
+        .chunks_exact(3)
+        .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
+        .collect();
+    let mut indices = Vec::with_capacity(m.indices.len() / 3);
+    for t in m.indices.chunks_exact(3) {
+        for &i in t {
+            if i as usize >= nv {
+                return Err(ObjError {
+                    line: None,
+                    message: format!(
+                        "model `{name}`: a face refers to vertex {} but the model has {nv}: expected indices of existing vertices",
+                        i as u64 + 1
+                    ),
+                });
+            }
+        }
+        indices.push([t[0], t[1], t[2]]);
+    }
+    Ok((positions, indices))
 }
 
 /// Line-numbered checks of vertex data (by the table of [`fields::FIELDS`]) and face

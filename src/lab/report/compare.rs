@@ -211,6 +211,10 @@ pub type Progress<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
 /// (medians of `opts.repeat`, after an untimed warm-up round) and its error against the
 /// reference. `progress` is told of each stage's advance: "primary rays", "warm-up",
 /// "timed runs" and, for a sampled reference, "reference".
+///
+/// The phases: the shared primary pass, the timed rounds ([`timed_rounds`]), the
+/// reference image and its penumbra mask, then one [`Run`] per configuration, measured
+/// against the reference.
 pub fn compare(
     scene: &Scene,
     opts: &CompareOptions,
@@ -229,7 +233,6 @@ pub fn compare(
         progress("primary rays", d, h)
     })?;
     let (g, receivers, index) = (&shared.g, &shared.receivers, &shared.index);
-    let primary_s = shared.primary_s;
 
     // Per light, the meshes that can shadow it (see `occluders_for`), for the report.
     let light_occluders = scene
@@ -244,63 +247,14 @@ pub fn compare(
         selection: opts.selection,
         opts: SelectionOptions::for_camera(scene, opts.cull, opts.grid),
     };
-
-    // The timed runs, in rounds: each round runs the analytic pass once and then every
-    // sampled configuration once, so that a change in the machine's load during the
-    // command hits all of them alike and the speedups, ratios taken in one run, stay
-    // meaningful (docs/performance-log.md, "How to measure"). The first round's outputs
-    // are kept.
     let configs: Vec<(Sampling, u32)> = opts
         .strategies
         .iter()
         .flat_map(|&st| opts.samples.iter().map(move |&n| (st, n)))
         .collect();
-    // One untimed warm-up round first: the analytic pass and the first sampled
-    // configuration, their results discarded. The first runs in the process pay for the
-    // allocator's first large blocks (and glibc's mmap threshold that grows once they are
-    // freed), cold caches and page faults, which made the first sampled run (N = 1) slower
-    // than the second (N = 2) in every plot.
-    let warm = 1 + configs.len().min(1) as u64;
-    progress("warm-up", 0, warm);
-    timed_run(&shared, &analytic)?;
-    progress("warm-up", 1, warm);
-    if let Some(&(sampling, samples)) = configs.first() {
-        timed_run(&shared, &Method::Sampled { samples, sampling })?;
-        progress("warm-up", 2, warm);
-    }
-    let total = opts.repeat as u64 * (1 + configs.len() as u64);
-    let mut done = 0;
-    let mut a_reps = Vec::new();
-    let mut analytic_out = None;
-    let mut s_reps: Vec<Vec<PhaseTimes>> = vec![Vec::new(); configs.len()];
-    let mut s_out: Vec<Option<(ShadowStats, Frame)>> = vec![None; configs.len()];
-    for _ in 0..opts.repeat {
-        progress("timed runs", done, total);
-        let (times, result, frame) = timed_run(&shared, &analytic)?;
-        a_reps.push(times);
-        if analytic_out.is_none() {
-            analytic_out = Some((result, frame));
-        }
-        done += 1;
-        for (k, &(strategy, n)) in configs.iter().enumerate() {
-            progress("timed runs", done, total);
-            let method = Method::Sampled {
-                samples: n,
-                sampling: strategy,
-            };
-            let (times, r, f) = timed_run(&shared, &method)?;
-            s_reps[k].push(times);
-            if s_out[k].is_none() {
-                s_out[k] = Some((r.stats, f));
-            }
-            done += 1;
-        }
-    }
-    progress("timed runs", total, total);
-    let Some((a_result, a_frame)) = analytic_out else {
-        return Err(ReportError::Options("repeat must be at least 1".into()));
-    };
-    let a_times = PhaseTimes::median(&a_reps);
+    let rounds = timed_rounds(&shared, &analytic, &configs, opts.repeat, progress)?;
+    let (a_result, a_frame) = rounds.analytic;
+    let a_times = PhaseTimes::median(&rounds.analytic_times);
 
     // Reference.
     let (ref_frame, ref_result, ref_s, tol) = match opts.reference {
@@ -340,8 +294,11 @@ pub fn compare(
         stats: a_result.stats.clone(),
         frame: a_frame,
     });
-
-    for (((strategy, n), reps), out) in configs.into_iter().zip(s_reps).zip(s_out) {
+    for (((strategy, n), reps), out) in configs
+        .into_iter()
+        .zip(rounds.sampled_times)
+        .zip(rounds.sampled)
+    {
         let Some((stats, f)) = out else { continue };
         let times = PhaseTimes::median(&reps);
         let (err, pen) = errors(&f, &ref_frame, &penumbra);
@@ -362,20 +319,7 @@ pub fn compare(
         });
     }
 
-    let env = Environment {
-        cpu: crate::machine::cpu_model(),
-        cores: crate::machine::cores(),
-        threads: rayon::current_num_threads(),
-        triangles: scene.triangle_count(),
-        lights: scene.lights.len(),
-        width: g.width,
-        height: g.height,
-        spp: g.spp,
-        receivers: receivers.len(),
-        primary_s,
-        repeat: opts.repeat,
-        command_line: opts.command_line.clone(),
-    };
+    let env = environment(scene, &shared, opts);
     Ok(CompareResult {
         runs,
         reference: ReferenceImage {
@@ -388,6 +332,102 @@ pub fn compare(
         env,
         gbuffer: shared.g,
     })
+}
+
+/// What the timed rounds measured: every round's phase times, and the first round's
+/// outputs.
+struct Rounds {
+    /// The analytic pass's times, one per round.
+    analytic_times: Vec<PhaseTimes>,
+    /// The analytic pass's result and image, from the first round.
+    analytic: (ShadowResult, Frame),
+    /// Each sampled configuration's times, one per round.
+    sampled_times: Vec<Vec<PhaseTimes>>,
+    /// Each sampled configuration's statistics and image, from the first round.
+    sampled: Vec<Option<(ShadowStats, Frame)>>,
+}
+
+/// The timed runs, in `repeat` rounds after one untimed warm-up round. Each round runs the
+/// analytic pass once and then every sampled configuration once, so that a change in the
+/// machine's load during the command hits all of them alike and the speedups, ratios
+/// taken in one run, stay meaningful (docs/performance-log.md, "How to measure"). The
+/// warm-up runs the analytic pass and the first sampled configuration, their results
+/// discarded: the first runs in the process pay for the allocator's first large blocks
+/// (and glibc's mmap threshold that grows once they are freed), cold caches and page
+/// faults, which made the first sampled run (N = 1) slower than the second (N = 2) in
+/// every plot.
+fn timed_rounds(
+    shared: &Shared,
+    analytic: &Method,
+    configs: &[(Sampling, u32)],
+    repeat: u32,
+    progress: Progress<'_>,
+) -> Result<Rounds, ReportError> {
+    let warm = 1 + configs.len().min(1) as u64;
+    progress("warm-up", 0, warm);
+    timed_run(shared, analytic)?;
+    progress("warm-up", 1, warm);
+    if let Some(&(sampling, samples)) = configs.first() {
+        timed_run(shared, &Method::Sampled { samples, sampling })?;
+        progress("warm-up", 2, warm);
+    }
+    let total = repeat as u64 * (1 + configs.len() as u64);
+    let mut done = 0;
+    let mut a_reps = Vec::new();
+    let mut analytic_out = None;
+    let mut s_reps: Vec<Vec<PhaseTimes>> = vec![Vec::new(); configs.len()];
+    let mut s_out: Vec<Option<(ShadowStats, Frame)>> = vec![None; configs.len()];
+    for _ in 0..repeat {
+        progress("timed runs", done, total);
+        let (times, result, frame) = timed_run(shared, analytic)?;
+        a_reps.push(times);
+        if analytic_out.is_none() {
+            analytic_out = Some((result, frame));
+        }
+        done += 1;
+        for (k, &(strategy, n)) in configs.iter().enumerate() {
+            progress("timed runs", done, total);
+            let method = Method::Sampled {
+                samples: n,
+                sampling: strategy,
+            };
+            let (times, r, f) = timed_run(shared, &method)?;
+            s_reps[k].push(times);
+            if s_out[k].is_none() {
+                s_out[k] = Some((r.stats, f));
+            }
+            done += 1;
+        }
+    }
+    progress("timed runs", total, total);
+    let Some(analytic) = analytic_out else {
+        return Err(ReportError::Options("repeat must be at least 1".into()));
+    };
+    Ok(Rounds {
+        analytic_times: a_reps,
+        analytic,
+        sampled_times: s_reps,
+        sampled: s_out,
+    })
+}
+
+/// The machine, the scene and the primary pass, as the report states them.
+fn environment(scene: &Scene, shared: &Shared, opts: &CompareOptions) -> Environment {
+    let g = &shared.g;
+    Environment {
+        cpu: crate::machine::cpu_model(),
+        cores: crate::machine::cores(),
+        threads: rayon::current_num_threads(),
+        triangles: scene.triangle_count(),
+        lights: scene.lights.len(),
+        width: g.width,
+        height: g.height,
+        spp: g.spp,
+        receivers: shared.receivers.len(),
+        primary_s: shared.primary_s,
+        repeat: opts.repeat,
+        command_line: opts.command_line.clone(),
+    }
 }
 
 /// `a / b` where both are positive and finite.

@@ -75,6 +75,9 @@ impl PendingMesh {
     }
 }
 
+/// Reads a `[[mesh]]` entry: its one source of geometry, its transform, material keys and
+/// crease angle, in that order (the first error found is the one reported), then the
+/// geometry itself from the inline triangles, the generator or the OBJ file.
 pub(super) fn mesh(
     cx: &Cx,
     base_dir: &Path,
@@ -84,165 +87,22 @@ pub(super) fn mesh(
 ) -> Result<PendingMesh, SceneError> {
     let m = desc.get_ref();
     let ctx = format!("mesh {}", i + 1);
-    let sources: Vec<(&str, Range<usize>)> = [
-        m.obj.as_ref().map(|v| ("obj", v.span())),
-        m.triangles.as_ref().map(|v| ("triangles", v.span())),
-        m.generator.as_ref().map(|v| ("generator", v.span())),
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
-    const EXACTLY_ONE: &str = "expected exactly one of `obj`, `triangles` or `generator`";
-    match sources.as_slice() {
-        [] => return Err(cx.invalid(desc.span(), &ctx, format!("no geometry: {EXACTLY_ONE}"))),
-        [_] => {}
-        [(first, _), (second, span), ..] => {
-            return Err(cx.invalid(
-                span.clone(),
-                &ctx,
-                format!("both `{first}` and `{second}` given: {EXACTLY_ONE}"),
-            ))
-        }
-    }
-    if let (Some(p), None) = (&m.params, &m.generator) {
-        return Err(cx.invalid(
-            p.span(),
-            &ctx,
-            "`params` without `generator`: expected `params` only with a `generator`".into(),
-        ));
-    }
+    one_source(cx, &ctx, desc)?;
     let (linear, translate) = transform(cx, &ctx, m.transform.as_ref())?;
-    let albedo = match m.material.as_ref().and_then(|mat| mat.albedo.as_ref()) {
-        Some(a) => Some(colour(cx, a, &ctx, "albedo", true)?),
-        None => None,
-    };
-    let specular = match m.material.as_ref().and_then(|mat| mat.specular.as_ref()) {
-        Some(a) => Some(colour(cx, a, &ctx, "specular", true)?),
-        None => None,
-    };
-    let shininess = match m.material.as_ref().and_then(|mat| mat.shininess.as_ref()) {
-        Some(v) => {
-            let n = *v.get_ref();
-            if !(0.0..=MAX_SHININESS).contains(&n) {
-                return Err(cx.invalid(
-                    v.span(),
-                    &ctx,
-                    format!("shininess = {n}: expected a Phong exponent in [0, {MAX_SHININESS}]"),
-                ));
-            }
-            Some(n)
-        }
-        None => None,
-    };
-    let smooth_deg = match &m.smooth_angle_deg {
-        Some(v) => {
-            let d = *v.get_ref();
-            if !(0.0..=180.0).contains(&d) {
-                return Err(cx.invalid(
-                    v.span(),
-                    &ctx,
-                    format!("smooth_angle_deg = {d}: expected a crease angle in [0, 180] degrees"),
-                ));
-            }
-            d
-        }
-        None => DEFAULT_SMOOTH_ANGLE_DEG,
-    };
-    let material = MaterialOverride {
-        albedo,
-        specular,
-        shininess,
-    };
-
+    let material = material_override(cx, &ctx, m)?;
+    let smooth_deg = smooth_angle(cx, &ctx, m)?;
     let (raws, span) = if let Some(tris) = &m.triangles {
-        let t = tris.get_ref();
-        if t.is_empty() {
-            return Err(cx.invalid(
-                tris.span(),
-                &ctx,
-                "triangles = []: expected at least one triangle [[x,y,z],[x,y,z],[x,y,z]]".into(),
-            ));
-        }
-        let positions: Vec<[f64; 3]> = t.iter().flatten().copied().collect();
-        let indices = (0..t.len() as u32)
-            .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
-            .collect();
-        let raw = RawMesh {
-            name: "triangles".into(),
-            positions,
-            indices,
-            ..Default::default()
-        };
-        (vec![raw], tris.span())
+        (vec![inline_triangles(cx, &ctx, tris)?], tris.span())
     } else if let Some(kind) = &m.generator {
-        let empty = toml::Table::new();
-        let params = m.params.as_ref().map_or(&empty, |p| p.get_ref());
-        let span = m.params.as_ref().map_or(kind.span(), Spanned::span);
-        let g = generators::generate(kind.get_ref(), params).map_err(|e| {
-            cx.err(
-                Some(span.clone()),
-                Some(ctx.clone()),
-                ErrorKind::Generator(e),
-            )
-        })?;
-        let nv = g.positions.len();
-        if g.indices.iter().flatten().any(|&k| k as usize >= nv)
-            || g.normals.as_ref().is_some_and(|n| n.len() != nv)
-        {
-            return Err(cx.invalid(
-                span,
-                &ctx,
-                format!(
-                    "generator `{}` produced inconsistent indices or normals: expected a valid mesh (a generator bug)",
-                    kind.get_ref()
-                ),
-            ));
-        }
-        let to64 = |v: &[f32; 3]| v.map(f64::from);
-        let raw = RawMesh {
-            name: if g.name.is_empty() {
-                kind.get_ref().clone()
-            } else {
-                g.name.clone()
-            },
-            positions: g.positions.iter().map(to64).collect(),
-            normals: g.normals.as_ref().map(|n| n.iter().map(to64).collect()),
-            indices: g.indices.clone(),
-            ..Default::default()
-        };
-        (vec![raw], kind.span())
+        (
+            vec![generated(cx, &ctx, kind, m.params.as_ref())?],
+            kind.span(),
+        )
     } else if let Some(rel) = &m.obj {
-        let path = base_dir.join(rel.get_ref());
-        let models = obj::load_obj(&path, &mut report.warnings).map_err(|e| {
-            cx.err(
-                Some(rel.span()),
-                Some(ctx.clone()),
-                ErrorKind::Obj {
-                    path: path.clone(),
-                    line: e.line,
-                    message: e.message,
-                },
-            )
-        })?;
-        let raws = models
-            .into_iter()
-            .map(|r| RawMesh {
-                name: r.name,
-                positions: r.positions,
-                normals: r.normals,
-                texcoords: r.texcoords,
-                indices: r.indices,
-                kd: r.kd,
-                diffuse_map: r.diffuse_map,
-                ks: r.ks,
-                ns: r.ns,
-            })
-            .collect();
-        (raws, rel.span())
+        (from_obj(cx, &ctx, base_dir, rel, report)?, rel.span())
     } else {
         unreachable!("exactly one source was checked above")
     };
-
     Ok(PendingMesh {
         raws,
         linear,
@@ -254,11 +114,206 @@ pub(super) fn mesh(
     })
 }
 
+/// Exactly one of `obj`, `triangles` and `generator`, and `params` only with a generator.
+fn one_source(cx: &Cx, ctx: &str, desc: &Spanned<MeshDesc>) -> Result<(), SceneError> {
+    let m = desc.get_ref();
+    let sources: Vec<(&str, Range<usize>)> = [
+        m.obj.as_ref().map(|v| ("obj", v.span())),
+        m.triangles.as_ref().map(|v| ("triangles", v.span())),
+        m.generator.as_ref().map(|v| ("generator", v.span())),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    const EXACTLY_ONE: &str = "expected exactly one of `obj`, `triangles` or `generator`";
+    match sources.as_slice() {
+        [] => return Err(cx.invalid(desc.span(), ctx, format!("no geometry: {EXACTLY_ONE}"))),
+        [_] => {}
+        [(first, _), (second, span), ..] => {
+            return Err(cx.invalid(
+                span.clone(),
+                ctx,
+                format!("both `{first}` and `{second}` given: {EXACTLY_ONE}"),
+            ))
+        }
+    }
+    if let (Some(p), None) = (&m.params, &m.generator) {
+        return Err(cx.invalid(
+            p.span(),
+            ctx,
+            "`params` without `generator`: expected `params` only with a `generator`".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The entry's `material` keys, checked: colours in [0, 1], a Phong exponent in
+/// [0, `MAX_SHININESS`].
+fn material_override(cx: &Cx, ctx: &str, m: &MeshDesc) -> Result<MaterialOverride, SceneError> {
+    let albedo = match m.material.as_ref().and_then(|mat| mat.albedo.as_ref()) {
+        Some(a) => Some(colour(cx, a, ctx, "albedo", true)?),
+        None => None,
+    };
+    let specular = match m.material.as_ref().and_then(|mat| mat.specular.as_ref()) {
+        Some(a) => Some(colour(cx, a, ctx, "specular", true)?),
+        None => None,
+    };
+    let shininess = match m.material.as_ref().and_then(|mat| mat.shininess.as_ref()) {
+        Some(v) => {
+            let n = *v.get_ref();
+            if !(0.0..=MAX_SHININESS).contains(&n) {
+                return Err(cx.invalid(
+                    v.span(),
+                    ctx,
+                    format!("shininess = {n}: expected a Phong exponent in [0, {MAX_SHININESS}]"),
+                ));
+            }
+            Some(n)
+        }
+        None => None,
+    };
+    Ok(MaterialOverride {
+        albedo,
+        specular,
+        shininess,
+    })
+}
+
+/// `smooth_angle_deg`, in [0, 180] degrees, or the default crease angle.
+fn smooth_angle(cx: &Cx, ctx: &str, m: &MeshDesc) -> Result<f64, SceneError> {
+    Ok(match &m.smooth_angle_deg {
+        Some(v) => {
+            let d = *v.get_ref();
+            if !(0.0..=180.0).contains(&d) {
+                return Err(cx.invalid(
+                    v.span(),
+                    ctx,
+                    format!("smooth_angle_deg = {d}: expected a crease angle in [0, 180] degrees"),
+                ));
+            }
+            d
+        }
+        None => DEFAULT_SMOOTH_ANGLE_DEG,
+    })
+}
+
+/// `triangles`: at least one, three corners each, no vertex shared (welding later shares
+/// equal positions).
+fn inline_triangles(
+    cx: &Cx,
+    ctx: &str,
+    tris: &Spanned<Vec<[[f64; 3]; 3]>>,
+) -> Result<RawMesh, SceneError> {
+    let t = tris.get_ref();
+    if t.is_empty() {
+        return Err(cx.invalid(
+            tris.span(),
+            ctx,
+            "triangles = []: expected at least one triangle [[x,y,z],[x,y,z],[x,y,z]]".into(),
+        ));
+    }
+    let positions: Vec<[f64; 3]> = t.iter().flatten().copied().collect();
+    let indices = (0..t.len() as u32)
+        .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
+        .collect();
+    Ok(RawMesh {
+        name: "triangles".into(),
+        positions,
+        indices,
+        ..Default::default()
+    })
+}
+
+/// `generator` with its `params` (an empty table without them); errors at the line of
+/// `params`, or of `generator` when there are none. A mesh whose indices or normals do
+/// not fit its vertices is refused as a generator bug rather than read out of bounds.
+fn generated(
+    cx: &Cx,
+    ctx: &str,
+    kind: &Spanned<String>,
+    params: Option<&Spanned<toml::Table>>,
+) -> Result<RawMesh, SceneError> {
+    let empty = toml::Table::new();
+    let table = params.map_or(&empty, |p| p.get_ref());
+    let span = params.map_or(kind.span(), Spanned::span);
+    let g = generators::generate(kind.get_ref(), table).map_err(|e| {
+        cx.err(
+            Some(span.clone()),
+            Some(ctx.to_string()),
+            ErrorKind::Generator(e),
+        )
+    })?;
+    let nv = g.positions.len();
+    if g.indices.iter().flatten().any(|&k| k as usize >= nv)
+        || g.normals.as_ref().is_some_and(|n| n.len() != nv)
+    {
+        return Err(cx.invalid(
+            span,
+            ctx,
+            format!(
+                "generator `{}` produced inconsistent indices or normals: expected a valid mesh (a generator bug)",
+                kind.get_ref()
+            ),
+        ));
+    }
+    let to64 = |v: &[f32; 3]| v.map(f64::from);
+    Ok(RawMesh {
+        name: if g.name.is_empty() {
+            kind.get_ref().clone()
+        } else {
+            g.name.clone()
+        },
+        positions: g.positions.iter().map(to64).collect(),
+        normals: g.normals.as_ref().map(|n| n.iter().map(to64).collect()),
+        indices: g.indices.clone(),
+        ..Default::default()
+    })
+}
+
+/// `obj`: the file relative to the scene's folder, one raw mesh per group and material;
+/// its warnings go to `report`, its errors name the OBJ line and the scene's `obj` line.
+fn from_obj(
+    cx: &Cx,
+    ctx: &str,
+    base_dir: &Path,
+    rel: &Spanned<String>,
+    report: &mut LoadReport,
+) -> Result<Vec<RawMesh>, SceneError> {
+    let path = base_dir.join(rel.get_ref());
+    let models = obj::load_obj(&path, &mut report.warnings).map_err(|e| {
+        cx.err(
+            Some(rel.span()),
+            Some(ctx.to_string()),
+            ErrorKind::Obj {
+                path: path.clone(),
+                line: e.line,
+                message: e.message,
+            },
+        )
+    })?;
+    Ok(models
+        .into_iter()
+        .map(|r| RawMesh {
+            name: r.name,
+            positions: r.positions,
+            normals: r.normals,
+            texcoords: r.texcoords,
+            indices: r.indices,
+            kd: r.kd,
+            diffuse_map: r.diffuse_map,
+            ks: r.ks,
+            ns: r.ns,
+        })
+        .collect())
+}
+
 /// Textures by path, loaded once per scene (None: could not be loaded, warned once).
 pub(super) type TextureCache = HashMap<PathBuf, Option<Arc<Texture>>>;
 
 /// Places a parsed mesh entry relative to the scene origin, cleans it and appends its
-/// meshes to `out`.
+/// meshes to `out`: each raw mesh gets its material ([`shade`]) and is placed, welded and
+/// cleaned ([`finish`]); the warnings about normals are given once per entry; an entry
+/// left with no triangle is an error ([`nothing_left`]).
 pub(super) fn place(
     cx: &Cx,
     pending: PendingMesh,
@@ -283,41 +338,12 @@ pub(super) fn place(
     // Warnings about normals, once per mesh entry (an OBJ of 42 groups gives one line).
     let mut normal_warnings: Vec<(String, String)> = Vec::new();
     for mut raw in raws {
-        let albedo = material
-            .albedo
-            .or(raw.kd)
-            .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
-        // The scene's albedo overrides the texture as it does Kd.
-        let texture = match raw.diffuse_map.take().filter(|_| material.albedo.is_none()) {
-            // Opened (read through the regular-file gate, header parsed), not decoded:
-            // the render decodes it once its memory estimate, which counts it, is checked.
-            Some(src) => textures
-                .entry(src.path.clone())
-                .or_insert_with(|| match Texture::open(&src) {
-                    Ok(t) => Some(Arc::new(t)),
-                    Err(why) => {
-                        report.warnings.push(format!(
-                            "{where_}: {ctx}: texture {src}: {why}; using the Kd colour"
-                        ));
-                        None
-                    }
-                })
-                .clone(),
-            None => None,
-        };
-        if texture.is_none() {
-            raw.texcoords = None;
-        }
-        let specular = material
-            .specular
-            .or(raw.ks)
-            .map_or([0.0; 3], |c| c.map(|x| x as f32));
-        let shininess = material.shininess.or(raw.ns).unwrap_or(DEFAULT_SHININESS) as f32;
+        let shading = shade(&mut raw, &material, textures, report, &where_, &ctx);
         let (mut mesh, skipped, warning) =
-            finish(raw, linear, translate - origin, albedo, smooth_deg);
-        mesh.texture = texture.filter(|_| mesh.uvs.is_some());
-        mesh.specular = specular;
-        mesh.shininess = shininess;
+            finish(raw, linear, translate - origin, shading.albedo, smooth_deg);
+        mesh.texture = shading.texture.filter(|_| mesh.uvs.is_some());
+        mesh.specular = shading.specular;
+        mesh.shininess = shading.shininess;
         if let Some(w) = warning {
             normal_warnings.push((w, mesh.name.clone()));
         }
@@ -334,8 +360,80 @@ pub(super) fn place(
         report.per_mesh.push((mesh.name.clone(), skipped));
         out.push(mesh);
     }
+    report_normals(&normal_warnings, &where_, &ctx, report);
+    if out.len() == first {
+        return Err(nothing_left(cx, span, &ctx, total, (lo, hi), origin));
+    }
+    Ok(())
+}
+
+/// A raw mesh's material: the scene's keys override the MTL's, which override the
+/// defaults.
+struct Shading {
+    albedo: [f32; 3],
+    texture: Option<Arc<Texture>>,
+    specular: [f32; 3],
+    shininess: f32,
+}
+
+/// The material of `raw`, its texture opened through `textures` (a texture that cannot be
+/// opened is one warning and the Kd colour); a mesh without a texture loses its texture
+/// coordinates.
+fn shade(
+    raw: &mut RawMesh,
+    material: &MaterialOverride,
+    textures: &mut TextureCache,
+    report: &mut LoadReport,
+    where_: &str,
+    ctx: &str,
+) -> Shading {
+    let albedo = material
+        .albedo
+        .or(raw.kd)
+        .map_or(DEFAULT_ALBEDO, |c| c.map(|x| x as f32));
+    // The scene's albedo overrides the texture as it does Kd.
+    let texture = match raw.diffuse_map.take().filter(|_| material.albedo.is_none()) {
+        // Opened (read through the regular-file gate, header parsed), not decoded:
+        // the render decodes it once its memory estimate, which counts it, is checked.
+        Some(src) => textures
+            .entry(src.path.clone())
+            .or_insert_with(|| match Texture::open(&src) {
+                Ok(t) => Some(Arc::new(t)),
+                Err(why) => {
+                    report.warnings.push(format!(
+                        "{where_}: {ctx}: texture {src}: {why}; using the Kd colour"
+                    ));
+                    None
+                }
+            })
+            .clone(),
+        None => None,
+    };
+    if texture.is_none() {
+        raw.texcoords = None;
+    }
+    let specular = material
+        .specular
+        .or(raw.ks)
+        .map_or([0.0; 3], |c| c.map(|x| x as f32));
+    let shininess = material.shininess.or(raw.ns).unwrap_or(DEFAULT_SHININESS) as f32;
+    Shading {
+        albedo,
+        texture,
+        specular,
+        shininess,
+    }
+}
+
+/// One warning per distinct message about normals, naming the first meshes it concerns.
+fn report_normals(
+    normal_warnings: &[(String, String)],
+    where_: &str,
+    ctx: &str,
+    report: &mut LoadReport,
+) {
     let mut seen: Vec<&str> = Vec::new();
-    for (w, _) in &normal_warnings {
+    for (w, _) in normal_warnings {
         if seen.contains(&w.as_str()) {
             continue;
         }
@@ -345,41 +443,40 @@ pub(super) fn place(
             .filter(|(x, _)| x == w)
             .map(|(_, n)| n.as_str())
             .collect();
-        let shown = names
-            .iter()
-            .take(3)
-            .map(|n| format!("`{n}`"))
-            .collect::<Vec<_>>();
-        let more = if names.len() > 3 {
-            format!(" and {} more", names.len() - 3)
-        } else {
-            String::new()
-        };
-        report
-            .warnings
-            .push(format!("{where_}: {ctx} ({}{more}): {w}", shown.join(", ")));
-    }
-    if out.len() == first {
-        // A mesh small against its distance from the scene's centre (which the other meshes
-        // set) collapses when stored in f32 relative to it: f32 keeps 24 bits, so a mesh
-        // below ~1e-4 of that distance loses its shape, though it has area in f64.
-        let extent = (hi - lo).max_element();
-        let dist = (lo - origin).abs().max((hi - origin).abs()).max_element();
-        if extent.is_finite() && extent > 0.0 && extent < dist * 1e-4 {
-            return Err(cx.invalid(
-                span,
-                &ctx,
-                format!(
-                    "all {total} triangles collapse when stored in f32 relative to the scene's centre {:?} (the middle of all meshes): the mesh is {extent:e} across at {dist:e} from it, below f32's precision there; expected the meshes nearer each other (or fewer far-away ones)",
-                    origin.to_array()
-                ),
-            ));
-        }
-        return Err(cx.invalid(
-            span,
-            &ctx,
-            format!("all {total} triangles are degenerate: expected at least one triangle with nonzero area and finite vertices"),
+        report.warnings.push(format!(
+            "{where_}: {ctx} ({}): {w}",
+            obj::first_names(&names)
         ));
     }
-    Ok(())
+}
+
+/// The error for an entry none of whose `total` triangles survived cleaning: a mesh small
+/// against its distance from the scene's centre (which the other meshes set) collapses
+/// when stored in f32 relative to it (f32 keeps 24 bits, so a mesh below ~1e-4 of that
+/// distance loses its shape, though it has area in f64); otherwise all were degenerate.
+fn nothing_left(
+    cx: &Cx,
+    span: Range<usize>,
+    ctx: &str,
+    total: usize,
+    (lo, hi): (DVec3, DVec3),
+    origin: DVec3,
+) -> SceneError {
+    let extent = (hi - lo).max_element();
+    let dist = (lo - origin).abs().max((hi - origin).abs()).max_element();
+    if extent.is_finite() && extent > 0.0 && extent < dist * 1e-4 {
+        return cx.invalid(
+            span,
+            ctx,
+            format!(
+                "all {total} triangles collapse when stored in f32 relative to the scene's centre {:?} (the middle of all meshes): the mesh is {extent:e} across at {dist:e} from it, below f32's precision there; expected the meshes nearer each other (or fewer far-away ones)",
+                origin.to_array()
+            ),
+        );
+    }
+    cx.invalid(
+        span,
+        ctx,
+        format!("all {total} triangles are degenerate: expected at least one triangle with nonzero area and finite vertices"),
+    )
 }
