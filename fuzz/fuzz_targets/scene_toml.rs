@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
+use penumbra_fuzz::{assert_names_the_scene, load};
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
@@ -12,7 +13,7 @@ fuzz_target!(|data: &[u8]| {
     };
     // OBJ references resolve against a folder with no files, so every `obj = ...` fails
     // cleanly (the OBJ path has its own target).
-    match penumbra::scene::load_str(text, Path::new("/nonexistent-fuzz-dir"), Path::new("fuzz.toml")) {
+    match load(text, Path::new("/nonexistent-fuzz-dir")) {
         Ok(scene) => {
             for l in &scene.lights {
                 assert!(l.a.is_finite() && l.b.is_finite() && l.length() > 0.0);
@@ -26,6 +27,6 @@ fuzz_target!(|data: &[u8]| {
                 }
             }
         }
-        Err(e) => assert!(e.to_string().starts_with("fuzz.toml")),
+        Err(e) => assert_names_the_scene(&e),
     }
 });

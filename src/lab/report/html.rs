@@ -26,10 +26,21 @@ fn show(col: &str, c: &Cell) -> String {
     }
 }
 
-/// The page.
+/// The page: the head with its style, the set-up, the plot, the table of runs and the
+/// images, each a section of its own.
 pub fn page(r: &CompareResult) -> String {
-    let e = &r.env;
-    let pen_px = r.reference.penumbra.iter().filter(|&&b| b).count();
+    let mut h = head();
+    h += &setup(r);
+    h += "<h2>Error against time</h2>\n";
+    h += "<p><a href=\"error_vs_time.svg\"><img src=\"error_vs_time.png\" width=\"900\" height=\"600\" alt=\"log-log plot of RMSE against shadow time\"></a></p>\n";
+    h += &runs_table(r);
+    h += &images(r);
+    h += "</body></html>\n";
+    h
+}
+
+/// The document's start: its title, the inline style and the heading.
+fn head() -> String {
     let mut h = String::new();
     h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n";
     h += "<title>penumbra compare</title>\n<style>\n";
@@ -45,6 +56,15 @@ pub fn page(r: &CompareResult) -> String {
     h += "</style></head><body>\n";
     h += "<h1>penumbra compare: analytic against sampled shadows</h1>\n";
 
+    h
+}
+
+/// "Setup": the command, the machine, the scene, how times were taken, the reference,
+/// each light's buffer and the penumbra pixels.
+fn setup(r: &CompareResult) -> String {
+    let e = &r.env;
+    let pen_px = r.reference.penumbra.iter().filter(|&&b| b).count();
+    let mut h = String::new();
     h += "<h2>Setup</h2>\n<ul>\n";
     h += &format!(
         "<li>Command: <code>{}</code></li>\n",
@@ -97,10 +117,12 @@ pub fn page(r: &CompareResult) -> String {
     }
     h += "</ul>\n";
 
-    h += "<h2>Error against time</h2>\n";
-    h += "<p><a href=\"error_vs_time.svg\"><img src=\"error_vs_time.png\" width=\"900\" height=\"600\" alt=\"log-log plot of RMSE against shadow time\"></a></p>\n";
+    h
+}
 
-    // Columns whose every value is undefined for this scene are left out.
+/// "Runs": the table, without the columns whose every value is undefined for this scene.
+fn runs_table(r: &CompareResult) -> String {
+    let mut h = String::new();
     let rows: Vec<Vec<Cell>> = r.runs.iter().map(row).collect();
     let keep: Vec<usize> = (0..COLUMNS.len() - 1)
         .filter(|&c| rows.iter().any(|r| r[c] != Cell::Empty))
@@ -126,6 +148,14 @@ pub fn page(r: &CompareResult) -> String {
     }
     h += "</table></div>\n";
 
+    h
+}
+
+/// "Images": each run's image beside its difference map (and the reference's image when
+/// it is not the analytic one).
+fn images(r: &CompareResult) -> String {
+    let e = &r.env;
+    let mut h = String::new();
     h += "<h2>Images</h2>\n<p>Each sampled image beside its false-colour difference from the reference (mean over channels; blue below, red above; scale bar under each map).</p>\n<div class=\"grid\">\n";
     // Small images are enlarged (pixelated, so pixels stay visible) to the width of the
     // difference maps, which are enlarged by a whole factor so that their labels fit.
@@ -153,6 +183,6 @@ pub fn page(r: &CompareResult) -> String {
         }
         h += "</div>\n";
     }
-    h += "</div>\n</body></html>\n";
+    h += "</div>\n";
     h
 }

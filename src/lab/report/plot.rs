@@ -6,7 +6,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::compare::{CompareResult, Reference};
+use super::compare::{CompareResult, Reference, Run};
 use super::raster::{encode_png, ensure_font, FONT};
 
 /// Plot size in pixels.
@@ -19,14 +19,59 @@ const COLOURS: [RGBColor; 3] = [
     RGBColor(44, 160, 44),
 ];
 
+/// The chart's coordinates: log shadow time against log RMSE.
+type LogLog = Cartesian2d<LogCoord<f64>, LogCoord<f64>>;
+
+/// Draws the whole plot on `root`: the axes fitted to the runs, one curve per sampling
+/// strategy ([`strategy_curves`]), the analytic run's mark ([`analytic_mark`]) and the
+/// legend.
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &CompareResult) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let analytic = r.runs.iter().find(|x| x.method == "analytic");
-    // Points (time, error) with both positive: a log axis cannot show zero.
+    let ((x0, x1), (y0, y1)) = axis_ranges(r);
+    let caption = format!(
+        "Error against shadow time (reference: {})",
+        r.reference.kind
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, (FONT, 20))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("shadow time (s, median)")
+        .y_desc("RMSE (linear radiance)")
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .draw()
+        .map_err(e)?;
+    strategy_curves(&mut chart, r)?;
+    if let Some(a) = r.runs.iter().find(|x| x.method == "analytic") {
+        analytic_mark(&mut chart, r, a, (y0, y1))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// The axes' ranges, `(time, error)`: from half the least to twice the largest positive
+/// value (a log axis cannot show zero), or a fixed range where there is none.
+fn axis_ranges(r: &CompareResult) -> ((f64, f64), (f64, f64)) {
     let mut xs = Vec::new();
     let mut ys = Vec::new();
     for run in &r.runs {
@@ -52,40 +97,27 @@ where
             fallback
         }
     };
-    let (x0, x1) = range(&xs, (1e-3, 1.0));
-    let (y0, y1) = range(&ys, (1e-6, 1.0));
-    let caption = format!(
-        "Error against shadow time (reference: {})",
-        r.reference.kind
-    );
-    let mut chart = ChartBuilder::on(root)
-        .caption(caption, (FONT, 20))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(80)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("shadow time (s, median)")
-        .y_desc("RMSE (linear radiance)")
-        .x_label_formatter(&|v| format!("{v:.0e}"))
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
-        .draw()
-        .map_err(e)?;
-    let strategies: Vec<_> = {
-        let mut s = Vec::new();
-        for run in &r.runs {
-            if let Some(st) = run.strategy {
-                if !s.contains(&st) {
-                    s.push(st);
-                }
+    (range(&xs, (1e-3, 1.0)), range(&ys, (1e-6, 1.0)))
+}
+
+/// One curve per sampling strategy, in the order the runs first name them: the error
+/// over all pixels (solid, with points) and over penumbra pixels (thin, half tone).
+fn strategy_curves<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, LogLog>,
+    r: &CompareResult,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let mut strategies = Vec::new();
+    for run in &r.runs {
+        if let Some(st) = run.strategy {
+            if !strategies.contains(&st) {
+                strategies.push(st);
             }
         }
-        s
-    };
+    }
     for (i, st) in strategies.iter().enumerate() {
         let c = COLOURS[i % COLOURS.len()];
         let pts = |pen: bool| -> Vec<(f64, f64)> {
@@ -121,51 +153,54 @@ where
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], cl));
         }
     }
-    if let Some(a) = analytic {
-        let t = a.times.shadow_s;
-        if a.error.rmse > 0.0 && t > 0.0 {
+    Ok(())
+}
+
+/// The analytic run: a cross at its error (and a smaller one at its penumbra error), or,
+/// when its error is zero (it is the reference), a vertical line at its time across the
+/// error range `(y0, y1)`.
+fn analytic_mark<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, LogLog>,
+    r: &CompareResult,
+    a: &Run,
+    (y0, y1): (f64, f64),
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let t = a.times.shadow_s;
+    if a.error.rmse > 0.0 && t > 0.0 {
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (t, a.error.rmse),
+                7,
+                BLACK.stroke_width(2),
+            )))
+            .map_err(e)?
+            .label(format!("analytic ({t:.3} s)"))
+            .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2)));
+        if let Some(p) = a.penumbra.filter(|p| p.rmse > 0.0) {
             chart
-                .draw_series(std::iter::once(Cross::new(
-                    (t, a.error.rmse),
-                    7,
-                    BLACK.stroke_width(2),
-                )))
-                .map_err(e)?
-                .label(format!("analytic ({t:.3} s)"))
-                .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2)));
-            if let Some(p) = a.penumbra.filter(|p| p.rmse > 0.0) {
-                chart
-                    .draw_series(std::iter::once(Cross::new((t, p.rmse), 5, BLACK.mix(0.5))))
-                    .map_err(e)?;
-            }
-        } else if t > 0.0 {
-            // The analytic image is the reference (zero error): mark its time.
-            let label = if r.reference.kind == Reference::Analytic {
-                format!("analytic = reference ({t:.3} s)")
-            } else {
-                format!("analytic ({t:.3} s, error 0)")
-            };
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(t, y0), (t, y1)],
-                    BLACK.stroke_width(2),
-                ))
-                .map_err(e)?
-                .label(label)
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
-                });
+                .draw_series(std::iter::once(Cross::new((t, p.rmse), 5, BLACK.mix(0.5))))
+                .map_err(e)?;
         }
+    } else if t > 0.0 {
+        // The analytic image is the reference (zero error): mark its time.
+        let label = if r.reference.kind == Reference::Analytic {
+            format!("analytic = reference ({t:.3} s)")
+        } else {
+            format!("analytic ({t:.3} s, error 0)")
+        };
+        chart
+            .draw_series(LineSeries::new(
+                vec![(t, y0), (t, y1)],
+                BLACK.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(label)
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(e)?;
-    root.present().map_err(e)?;
     Ok(())
 }
 

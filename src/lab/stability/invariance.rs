@@ -144,14 +144,7 @@ fn query(rob: &Rob, xs: impl Iterator<Item = DVec3>) -> Vec<Vec<[f64; 2]>> {
 /// long at 1e6, where f64 world coordinates resolve 1.2e-10, 1e-4 of its length: no
 /// world-space f64 representation can hold that scene to 1e-9.
 pub fn check(chk: &mut Checker, w: u32, h: u32) {
-    let mut base = scene::load_str(
-        TEAPOT_GRID,
-        std::path::Path::new("."),
-        std::path::Path::new("teapot-grid.toml"),
-    )
-    .expect("shipped scene loads");
-    base.camera.width = w;
-    base.camera.height = h;
+    let mut base = shipped(TEAPOT_GRID, "teapot-grid.toml", w, h);
     base.origin = snap(base.origin);
     for l in &mut base.lights {
         l.a = snap(l.a);
@@ -169,111 +162,150 @@ pub fn check(chk: &mut Checker, w: u32, h: u32) {
         &RobOptions::default(),
     );
     let vis0 = query(&rob0, xs.iter().copied());
-    let t6 = DVec3::splat(1e6);
-    let p20 = (1u64 << 20) as f64;
-    // (name, translation, scale, through the loader, exact)
-    let variants: [(&str, DVec3, f64, bool, bool); 12] = [
-        ("translate 1e3", DVec3::splat(1e3), 1.0, false, true),
-        ("translate 1e6", t6, 1.0, false, true),
-        ("scale 1e-3", DVec3::ZERO, 1e-3, false, false),
-        ("scale 1e3", DVec3::ZERO, 1e3, false, false),
-        ("scale 2^-20", DVec3::ZERO, 1.0 / p20, false, true),
-        ("scale 2^20", DVec3::ZERO, p20, false, true),
-        ("scale 1e-6", DVec3::ZERO, 1e-6, false, false),
-        ("scale 1e6", DVec3::ZERO, 1e6, false, false),
-        ("translate 1e6", t6, 1.0, true, false),
-        ("scale 1e-6", DVec3::ZERO, 1e-6, true, false),
-        ("scale 1e6", DVec3::ZERO, 1e6, true, false),
-        ("translate 1e6, scale 2^20", t6, p20, false, true),
-    ];
-    for (what, t, k, loader, exact) in variants {
-        let how = if loader { "loader" } else { "code" };
-        let s = if loader {
-            let text = transformed_text(TEAPOT_GRID, t, k);
-            let mut s = scene::load_str(
-                &text,
-                std::path::Path::new("."),
-                std::path::Path::new("moved.toml"),
-            )
-            .expect("transformed scene loads");
-            s.camera.width = w;
-            s.camera.height = h;
-            s
+    for v in variants() {
+        let s = if v.loader {
+            shipped(&transformed_text(TEAPOT_GRID, v.t, v.k), "moved.toml", w, h)
         } else {
-            transformed(&base, t, k)
+            transformed(&base, v.t, v.k)
         };
-        let img = if loader {
-            // The loader's scene is not snapped: compare with the unsnapped original.
-            let mut b = scene::load_str(
-                TEAPOT_GRID,
-                std::path::Path::new("."),
-                std::path::Path::new("teapot-grid.toml"),
-            )
-            .expect("loads");
-            b.camera.width = w;
-            b.camera.height = h;
-            (image(&s), image(&b))
+        let img = image(&s);
+        // The loader's scene is not snapped: compare with the unsnapped original.
+        let img_ref = if v.loader {
+            image(&shipped(TEAPOT_GRID, "teapot-grid.toml", w, h))
         } else {
-            (image(&s), img0.clone())
+            img0.clone()
         };
         // 1/255: one step of the 8-bit encoding.
         let worst = img
-            .0
             .iter()
-            .zip(&img.1)
+            .zip(&img_ref)
             .map(|(a, b)| (*a as i32 - *b as i32).abs())
             .max()
             .unwrap_or(0);
         chk.err(
-            &format!("{what} ({how}): image"),
+            &format!("{} ({}): image", v.what, v.how()),
             worst as f64 / 255.0,
             1.0 / 255.0,
         );
-
-        let rob = Rob::build(
-            &s.lights[0],
-            &Occluders::from_scene(&s),
-            &RobOptions::default(),
-        );
-        let moved: Vec<DVec3> = xs.iter().map(|&x| x * k + t).collect();
-        let vis = query(&rob, moved.iter().copied());
-        for vi in &vis {
-            for iv in vi {
-                chk.finite(what, iv[0]);
-                chk.finite(what, iv[1]);
-            }
-        }
-        let worst_of = |a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]| {
-            a.iter()
-                .zip(b)
-                .map(|(a, b)| sym_diff(a, b))
-                .fold(0.0, f64::max)
-        };
-        if exact {
-            // The exact transforms change no input: only the library's own rounding is
-            // left (frame coordinates ~1e-15 relative, amplified by the projection).
-            chk.err(
-                &format!(
-                    "{what} ({how}): raw visible intervals, {} receivers",
-                    xs.len()
-                ),
-                worst_of(&vis, &vis0),
-                1e-9,
-            );
-        }
-        // Mapped back: the same (rounded) geometry at the original place and size, in f64.
-        let back = |p: DVec3| (p - t) / k;
-        let d0 = (s.origin - t) / k;
-        let tris: Vec<[DVec3; 3]> = Occluders::from_scene(&s)
-            .tris
-            .iter()
-            .map(|tr| tr.map(|p| d0 + p / k))
-            .collect();
-        let mut l = s.lights[0].clone();
-        l.a = back(l.a);
-        l.b = back(l.b);
-        let rob_ref = Rob::build(&l, &Occluders::from_triangles(tris), &RobOptions::default());
-        let vis_ref = query(&rob_ref, moved.iter().map(|&x| back(x)));
-        chk.err(&format!("{what} ({how}): visible intervals against the same geometry mapped back, {} receivers", xs.len()), worst_of(&vis, &vis_ref), 1e-9);
+        intervals(chk, &v, &s, &xs, &vis0);
     }
+}
+
+/// One transform of the scene: its name, translation `t` and scale `k`, whether it goes
+/// through the loader (the scene text rewritten) or through code ([`transformed`]), and
+/// whether it is exact (changes no input, so the raw intervals must agree too).
+struct Variant {
+    what: &'static str,
+    t: DVec3,
+    k: f64,
+    loader: bool,
+    exact: bool,
+}
+
+impl Variant {
+    fn how(&self) -> &'static str {
+        if self.loader {
+            "loader"
+        } else {
+            "code"
+        }
+    }
+}
+
+/// The transforms compared, exact ones (integer translations, powers of two) and rounded
+/// ones.
+fn variants() -> [Variant; 12] {
+    let t6 = DVec3::splat(1e6);
+    let p20 = (1u64 << 20) as f64;
+    let v = |what, t, k, loader, exact| Variant {
+        what,
+        t,
+        k,
+        loader,
+        exact,
+    };
+    [
+        v("translate 1e3", DVec3::splat(1e3), 1.0, false, true),
+        v("translate 1e6", t6, 1.0, false, true),
+        v("scale 1e-3", DVec3::ZERO, 1e-3, false, false),
+        v("scale 1e3", DVec3::ZERO, 1e3, false, false),
+        v("scale 2^-20", DVec3::ZERO, 1.0 / p20, false, true),
+        v("scale 2^20", DVec3::ZERO, p20, false, true),
+        v("scale 1e-6", DVec3::ZERO, 1e-6, false, false),
+        v("scale 1e6", DVec3::ZERO, 1e6, false, false),
+        v("translate 1e6", t6, 1.0, true, false),
+        v("scale 1e-6", DVec3::ZERO, 1e-6, true, false),
+        v("scale 1e6", DVec3::ZERO, 1e6, true, false),
+        v("translate 1e6, scale 2^20", t6, p20, false, true),
+    ]
+}
+
+/// A scene from its text (paths relative to the working folder, named `name` in errors)
+/// at a `w` x `h` image.
+fn shipped(text: &str, name: &str, w: u32, h: u32) -> Scene {
+    let mut s = scene::load_str(text, std::path::Path::new("."), std::path::Path::new(name))
+        .expect("scene loads");
+    s.camera.width = w;
+    s.camera.height = h;
+    s
+}
+
+/// The interval comparisons of one variant: the moved scene `s`'s buffer at the moved
+/// receivers `xs`, finite; for an exact variant against the original's `vis0`; and for
+/// every variant against a buffer of the same rounded geometry mapped back to the
+/// original place and size in f64. Both within 1e-9 of the light.
+fn intervals(chk: &mut Checker, v: &Variant, s: &Scene, xs: &[DVec3], vis0: &[Vec<[f64; 2]>]) {
+    let (what, how, t, k) = (v.what, v.how(), v.t, v.k);
+    let rob = Rob::build(
+        &s.lights[0],
+        &Occluders::from_scene(s),
+        &RobOptions::default(),
+    );
+    let moved: Vec<DVec3> = xs.iter().map(|&x| x * k + t).collect();
+    let vis = query(&rob, moved.iter().copied());
+    for vi in &vis {
+        for iv in vi {
+            chk.finite(what, iv[0]);
+            chk.finite(what, iv[1]);
+        }
+    }
+    let worst_of = |a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]| {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| sym_diff(a, b))
+            .fold(0.0, f64::max)
+    };
+    if v.exact {
+        // The exact transforms change no input: only the library's own rounding is
+        // left (frame coordinates ~1e-15 relative, amplified by the projection).
+        chk.err(
+            &format!(
+                "{what} ({how}): raw visible intervals, {} receivers",
+                xs.len()
+            ),
+            worst_of(&vis, vis0),
+            1e-9,
+        );
+    }
+    // Mapped back: the same (rounded) geometry at the original place and size, in f64.
+    let back = |p: DVec3| (p - t) / k;
+    let d0 = (s.origin - t) / k;
+    let tris: Vec<[DVec3; 3]> = Occluders::from_scene(s)
+        .tris
+        .iter()
+        .map(|tr| tr.map(|p| d0 + p / k))
+        .collect();
+    let mut l = s.lights[0].clone();
+    l.a = back(l.a);
+    l.b = back(l.b);
+    let rob_ref = Rob::build(&l, &Occluders::from_triangles(tris), &RobOptions::default());
+    let vis_ref = query(&rob_ref, moved.iter().map(|&x| back(x)));
+    chk.err(
+        &format!(
+            "{what} ({how}): visible intervals against the same geometry mapped back, {} receivers",
+            xs.len()
+        ),
+        worst_of(&vis, &vis_ref),
+        1e-9,
+    );
 }
