@@ -96,5 +96,8 @@ pub use error::{Error, Result};
 pub use light::{Emission, LinearLight};
 pub use probe::{probe, ProbeOptions, ProbePoint, ProbeRow};
 pub use render::{render, render_within, Frame, Limits, RenderReport, Stage};
-pub use scene::{load, Camera, Mesh, RenderSettings, Sampling, Scene, SceneBuilder, ShadowMode};
+// `scene::load::load`, not `scene::load`: the latter names the function and the module
+// `scene::load` alike, and would put a second, module `load` at the root.
+pub use scene::load::load;
+pub use scene::{Camera, Mesh, RenderSettings, Sampling, Scene, SceneBuilder, ShadowMode};
 pub use shadows::{Method, Receiver, Selection, SelectionOptions, ShadowResult};

@@ -4,16 +4,27 @@
 //! `f32`, exactly as Embree holds them: the analytic side converts them to `f64` exactly, so
 //! that both shadow methods see the same occluders.
 
-pub mod arity;
+// The face: building and loading a scene, its generators and textures. The loader's
+// stages (the serde description, the arity pass, the OBJ/MTL readers and their number
+// table, the command-line overrides) stay public for the loader's tests, the fuzz targets
+// and the binary, hidden from the documentation.
 pub mod builder;
-pub mod desc;
-pub mod fields;
 pub mod generators;
 pub mod load;
-pub mod mtl;
-pub mod obj;
-pub mod overrides;
 pub mod texture;
+
+#[doc(hidden)]
+pub mod arity;
+#[doc(hidden)]
+pub mod desc;
+#[doc(hidden)]
+pub mod fields;
+#[doc(hidden)]
+pub mod mtl;
+#[doc(hidden)]
+pub mod obj;
+#[doc(hidden)]
+pub mod overrides;
 
 pub use builder::SceneBuilder;
 pub use load::{load, load_str, SceneError};

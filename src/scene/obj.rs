@@ -57,9 +57,9 @@ impl ObjError {
 /// normals) are appended to `warnings`.
 ///
 /// The phases, in order: read and validate the text (line-numbered errors), parse it with
-/// tobj and its material libraries with our reader ([`parse`]), report the libraries'
-/// warnings and failures, convert each tobj model ([`raw_model`]), report what was found
-/// per group once per file ([`GroupFindings::report`]), and refuse a file without faces.
+/// tobj and its material libraries with our reader (`parse`), report the libraries'
+/// warnings and failures, convert each tobj model (`raw_model`), report what was found
+/// per group once per file (`GroupFindings::report`), and refuse a file without faces.
 pub fn load_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<RawModel>, ObjError> {
     let text =
         crate::files::read_text(path, crate::files::MAX_OBJ_BYTES).map_err(|e| ObjError {

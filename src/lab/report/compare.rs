@@ -212,7 +212,7 @@ pub type Progress<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
 /// reference. `progress` is told of each stage's advance: "primary rays", "warm-up",
 /// "timed runs" and, for a sampled reference, "reference".
 ///
-/// The phases: the shared primary pass, the timed rounds ([`timed_rounds`]), the
+/// The phases: the shared primary pass, the timed rounds (`timed_rounds`), the
 /// reference image and its penumbra mask, then one [`Run`] per configuration, measured
 /// against the reference.
 pub fn compare(
