@@ -147,6 +147,10 @@ fn extra_array_elements_are_errors_at_their_line() {
             format!("{SCENE}{light}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]]\n"),
             vec!["scene.toml:10", "triangle 1 has 4 elements"],
         ),
+        (
+            format!("{SCENE}{light}{TRI}material = {{ specular = [0.1, 0.1, 0.1, 0.5] }}\n"),
+            vec!["scene.toml:11", "material specular has 4 elements"],
+        ),
     ] {
         let p = d.path().join("scene.toml");
         std::fs::write(&p, text).unwrap();

@@ -1,133 +1,129 @@
 //! Fixed-length arrays of the scene file, checked for their exact length: serde reads the
 //! first three elements of `eye = [0, -5, 2, "x"]` into `[f64; 3]` and ignores the rest, and
-//! a four-vertex entry in `triangles` would become a triangle. This pass reads the same keys
-//! as raw arrays, with their spans, so that a longer array is an error at its line.
+//! a four-vertex entry in `triangles` would become a triangle. The schema is `desc`'s alone:
+//! each fixed-length array there is a [`Fixed`] that counts what the file wrote, and this
+//! pass walks the parsed description in file order, so that a longer array is an error at
+//! its line. Every table is destructured field by field, so a key added to `desc` does not
+//! compile until it is placed here, checked or not.
 
 use std::ops::Range;
 
-use serde::Deserialize;
-use toml::{Spanned, Value};
+use toml::Spanned;
 
-type Arr = Option<Spanned<Vec<Value>>>;
-/// A `triangles` entry: three vertices, each an array, with their spans.
-type Triangle = Spanned<Vec<Spanned<Vec<Value>>>>;
+use super::desc::{
+    CameraDesc, Fixed, LightDesc, MaterialDesc, MeshDesc, RenderDesc, SceneDesc, TransformDesc,
+};
 
-#[derive(Deserialize, Default)]
-struct Doc {
-    #[serde(default)]
-    camera: Option<Camera>,
-    #[serde(default)]
-    light: Vec<Light>,
-    #[serde(default)]
-    mesh: Vec<Mesh>,
-    #[serde(default)]
-    render: Option<Render>,
-}
+/// The span of an array that is too long, and a message naming it.
+type TooLong = (Range<usize>, String);
 
-#[derive(Deserialize, Default)]
-struct Camera {
-    #[serde(default)]
-    eye: Arr,
-    #[serde(default)]
-    look_at: Arr,
-    #[serde(default)]
-    up: Arr,
-}
-
-#[derive(Deserialize, Default)]
-struct Light {
-    #[serde(default)]
-    a: Arr,
-    #[serde(default)]
-    b: Arr,
-    #[serde(default)]
-    color: Arr,
-}
-
-#[derive(Deserialize, Default)]
-struct Transform {
-    #[serde(default)]
-    rotate_deg: Arr,
-    #[serde(default)]
-    translate: Arr,
-}
-
-#[derive(Deserialize, Default)]
-struct Material {
-    #[serde(default)]
-    albedo: Arr,
-}
-
-#[derive(Deserialize, Default)]
-struct Mesh {
-    #[serde(default)]
-    triangles: Option<Vec<Triangle>>,
-    #[serde(default)]
-    transform: Option<Transform>,
-    #[serde(default)]
-    material: Option<Material>,
-}
-
-#[derive(Deserialize, Default)]
-struct Render {
-    #[serde(default)]
-    ambient: Arr,
-    #[serde(default)]
-    background: Arr,
-}
-
-fn exact<T>(what: &str, a: &Spanned<Vec<T>>, n: usize) -> Result<(), (Range<usize>, String)> {
-    let len = a.get_ref().len();
-    if len > n {
+fn exact<T, const N: usize>(what: &str, a: &Spanned<Fixed<T, N>>) -> Result<(), TooLong> {
+    let len = a.get_ref().len;
+    if len > N {
         return Err((
             a.span(),
-            format!("{what} has {len} elements: expected exactly {n}"),
+            format!("{what} has {len} elements: expected exactly {N}"),
         ));
     }
     Ok(())
 }
 
-/// Checks the fixed-length arrays of the scene text; the error is the span of the first
-/// array that is too long and a message naming it. Text that does not deserialize here
-/// (wrong types) is left to the loader's own, fuller messages.
-pub fn check(text: &str) -> Result<(), (Range<usize>, String)> {
-    let Ok(doc) = toml::from_str::<Doc>(text) else {
-        return Ok(());
-    };
-    let three = |what: &str, a: &Arr| a.as_ref().map_or(Ok(()), |a| exact(what, a, 3));
-    if let Some(c) = &doc.camera {
-        three("camera: eye", &c.eye)?;
-        three("camera: look_at", &c.look_at)?;
-        three("camera: up", &c.up)?;
+fn optional<T, const N: usize>(
+    what: &str,
+    a: &Option<Spanned<Fixed<T, N>>>,
+) -> Result<(), TooLong> {
+    a.as_ref().map_or(Ok(()), |a| exact(what, a))
+}
+
+/// Checks the fixed-length arrays of a parsed scene; the error is the span of the first
+/// array that is too long and a message naming it.
+pub fn check(doc: &SceneDesc) -> Result<(), TooLong> {
+    let SceneDesc {
+        camera,
+        light,
+        mesh,
+        render,
+    } = doc;
+    let CameraDesc {
+        eye,
+        look_at,
+        up,
+        fov_deg: _,
+        width: _,
+        height: _,
+    } = camera.get_ref();
+    exact("camera: eye", eye)?;
+    exact("camera: look_at", look_at)?;
+    optional("camera: up", up)?;
+    for (i, l) in light.iter().enumerate() {
+        let LightDesc {
+            a,
+            b,
+            color,
+            intensity: _,
+            emission: _,
+            radius: _,
+        } = l.get_ref();
+        exact(&format!("light {}: a", i + 1), a)?;
+        exact(&format!("light {}: b", i + 1), b)?;
+        optional(&format!("light {}: color", i + 1), color)?;
     }
-    for (i, l) in doc.light.iter().enumerate() {
-        three(&format!("light {}: a", i + 1), &l.a)?;
-        three(&format!("light {}: b", i + 1), &l.b)?;
-        three(&format!("light {}: color", i + 1), &l.color)?;
+    for (i, m) in mesh.iter().enumerate() {
+        mesh_arrays(&format!("mesh {}", i + 1), m.get_ref())?;
     }
-    for (i, m) in doc.mesh.iter().enumerate() {
-        let name = format!("mesh {}", i + 1);
-        for (k, t) in m.triangles.iter().flatten().enumerate() {
-            exact(&format!("{name}: triangle {}", k + 1), t, 3)?;
-            for (j, v) in t.get_ref().iter().enumerate() {
-                exact(
-                    &format!("{name}: triangle {} vertex {}", k + 1, j + 1),
-                    v,
-                    3,
-                )?;
-            }
-        }
-        if let Some(t) = &m.transform {
-            three(&format!("{name}: transform rotate_deg"), &t.rotate_deg)?;
-            three(&format!("{name}: transform translate"), &t.translate)?;
-        }
-        if let Some(mt) = &m.material {
-            three(&format!("{name}: material albedo"), &mt.albedo)?;
+    if let Some(r) = render {
+        let RenderDesc {
+            shadows: _,
+            samples: _,
+            sampling: _,
+            sectors: _,
+            bands: _,
+            spp: _,
+            ambient,
+            background,
+        } = r;
+        optional("render: ambient", ambient)?;
+        optional("render: background", background)?;
+    }
+    Ok(())
+}
+
+/// A `[[mesh]]` entry's arrays: each inline triangle and its vertices, the transform's
+/// rotation and translation (its per-axis `scale` is strict already: see `desc::Scale`),
+/// the material's colours.
+fn mesh_arrays(name: &str, m: &MeshDesc) -> Result<(), TooLong> {
+    let MeshDesc {
+        obj: _,
+        triangles,
+        generator: _,
+        params: _,
+        transform,
+        material,
+        smooth_angle_deg: _,
+    } = m;
+    for (k, t) in triangles.iter().flat_map(|t| t.get_ref()).enumerate() {
+        exact(&format!("{name}: triangle {}", k + 1), t)?;
+        for (j, v) in t.get_ref().iter().enumerate() {
+            exact(&format!("{name}: triangle {} vertex {}", k + 1, j + 1), v)?;
         }
     }
-    if let Some(r) = &doc.render {
-        three("render: ambient", &r.ambient)?;
-        three("render: background", &r.background)?;
+    if let Some(t) = transform {
+        let TransformDesc {
+            scale: _,
+            rotate_deg,
+            translate,
+        } = t;
+        optional(&format!("{name}: transform rotate_deg"), rotate_deg)?;
+        optional(&format!("{name}: transform translate"), translate)?;
+    }
+    if let Some(mt) = material {
+        let MaterialDesc {
+            albedo,
+            specular,
+            shininess: _,
+        } = mt;
+        optional(&format!("{name}: material albedo"), albedo)?;
+        optional(&format!("{name}: material specular"), specular)?;
     }
     Ok(())
 }

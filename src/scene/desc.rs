@@ -2,9 +2,15 @@
 //!
 //! Every table denies unknown keys, so that a misspelled key is an error rather than a
 //! silently ignored setting. Values that are validated after parsing are wrapped in
-//! `toml::Spanned`, so that the error can name their line.
+//! `toml::Spanned`, so that the error can name their line. Every fixed-length array is a
+//! [`Fixed`], which keeps how many elements the file wrote: this description is the one
+//! schema, and `arity::check` walks it to refuse a longer array at its line.
 
-use serde::Deserialize;
+use std::fmt;
+use std::marker::PhantomData;
+
+use serde::de::{self, IgnoredAny, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer};
 use toml::Spanned;
 
 use crate::light::Emission;
@@ -32,11 +38,11 @@ pub struct SceneDesc {
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
     /// Eye position.
-    pub eye: Spanned<[f64; 3]>,
+    pub eye: Spanned<Vec3>,
     /// Point looked at.
-    pub look_at: Spanned<[f64; 3]>,
+    pub look_at: Spanned<Vec3>,
     /// Up direction, default `[0, 0, 1]`.
-    pub up: Option<Spanned<[f64; 3]>>,
+    pub up: Option<Spanned<Vec3>>,
     /// Vertical field of view in degrees, default 40.
     pub fov_deg: Option<Spanned<f64>>,
     /// Image width in pixels.
@@ -50,11 +56,11 @@ pub struct CameraDesc {
 #[serde(deny_unknown_fields)]
 pub struct LightDesc {
     /// First endpoint.
-    pub a: Spanned<[f64; 3]>,
+    pub a: Spanned<Vec3>,
     /// Second endpoint.
-    pub b: Spanned<[f64; 3]>,
+    pub b: Spanned<Vec3>,
     /// Linear RGB colour, default white.
-    pub color: Option<Spanned<[f64; 3]>>,
+    pub color: Option<Spanned<Vec3>>,
     /// I0, per unit length, default 1.
     pub intensity: Option<Spanned<f64>>,
     /// Emission profile, default isotropic.
@@ -70,7 +76,7 @@ pub struct MeshDesc {
     /// Path of an OBJ file, relative to the scene file's directory.
     pub obj: Option<Spanned<String>>,
     /// Inline triangles.
-    pub triangles: Option<Spanned<Vec<[[f64; 3]; 3]>>>,
+    pub triangles: Option<Spanned<Vec<Spanned<TriangleDesc>>>>,
     /// Generator kind.
     pub generator: Option<Spanned<String>>,
     /// Generator parameters.
@@ -91,9 +97,9 @@ pub struct TransformDesc {
     /// Uniform or per-axis scale, applied first.
     pub scale: Option<Spanned<Scale>>,
     /// Rotations in degrees about x, then y, then z, applied second.
-    pub rotate_deg: Option<Spanned<[f64; 3]>>,
+    pub rotate_deg: Option<Spanned<Vec3>>,
     /// Translation, applied last.
-    pub translate: Option<Spanned<[f64; 3]>>,
+    pub translate: Option<Spanned<Vec3>>,
 }
 
 /// `scale = s` or `scale = [sx, sy, sz]`.
@@ -102,7 +108,9 @@ pub struct TransformDesc {
 pub enum Scale {
     /// The same factor on every axis.
     Uniform(f64),
-    /// One factor per axis.
+    /// One factor per axis. A plain array, not a [`Fixed`]: inside an untagged enum serde
+    /// buffers the value and refuses a longer array itself ("a number or an array of 3
+    /// numbers").
     PerAxis([f64; 3]),
 }
 
@@ -111,9 +119,9 @@ pub enum Scale {
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
     /// Diffuse albedo, linear RGB in [0, 1].
-    pub albedo: Option<Spanned<[f64; 3]>>,
+    pub albedo: Option<Spanned<Vec3>>,
     /// Specular colour ks, linear RGB in [0, 1].
-    pub specular: Option<Spanned<[f64; 3]>>,
+    pub specular: Option<Spanned<Vec3>>,
     /// Phong exponent, in [0, 10000].
     pub shininess: Option<Spanned<f64>>,
 }
@@ -135,7 +143,75 @@ pub struct RenderDesc {
     /// Primary samples per pixel.
     pub spp: Option<Spanned<u32>>,
     /// Ambient term.
-    pub ambient: Option<Spanned<[f64; 3]>>,
+    pub ambient: Option<Spanned<Vec3>>,
     /// Background radiance.
-    pub background: Option<Spanned<[f64; 3]>>,
+    pub background: Option<Spanned<Vec3>>,
+}
+
+/// A fixed-length array of the scene file (`[x, y, z]`, a triangle's three vertices): its
+/// first `N` elements, and how many the file wrote. serde's own `[T; N]` reads the first
+/// `N` elements of a longer array and drops the rest, so `eye = [0, -5, 2, "x"]` would be
+/// read as its first three; this type counts the rest (whatever their type) so that
+/// `arity::check` refuses it. Fewer than `N` elements is serde's error, as for `[T; N]`.
+/// Dereferences to the array; prints as the array.
+#[derive(Clone, Copy, PartialEq)]
+pub struct Fixed<T, const N: usize> {
+    /// The first `N` elements.
+    pub items: [T; N],
+    /// How many elements the file wrote, at least `N`.
+    pub len: usize,
+}
+
+/// `[x, y, z]`.
+pub type Vec3 = Fixed<f64, 3>;
+
+/// One inline triangle, three `[x, y, z]` vertices with their spans.
+pub type TriangleDesc = Fixed<Spanned<Vec3>, 3>;
+
+impl<T, const N: usize> std::ops::Deref for Fixed<T, N> {
+    type Target = [T; N];
+    fn deref(&self) -> &[T; N] {
+        &self.items
+    }
+}
+
+impl<T: fmt::Debug, const N: usize> fmt::Debug for Fixed<T, N> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.items.fmt(f)
+    }
+}
+
+impl<'de, T: Deserialize<'de>, const N: usize> Deserialize<'de> for Fixed<T, N> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct FixedVisitor<T, const N: usize>(PhantomData<T>);
+
+        impl<'de, T: Deserialize<'de>, const N: usize> Visitor<'de> for FixedVisitor<T, N> {
+            type Value = Fixed<T, N>;
+
+            // serde's words for `[T; N]`, so that a short array reads as it did.
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(f, "an array of length {N}")
+            }
+
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut items = Vec::with_capacity(N);
+                for i in 0..N {
+                    match seq.next_element()? {
+                        Some(x) => items.push(x),
+                        None => return Err(de::Error::invalid_length(i, &self)),
+                    }
+                }
+                let mut len = N;
+                while seq.next_element::<IgnoredAny>()?.is_some() {
+                    len += 1;
+                }
+                let Ok(items) = items.try_into() else {
+                    unreachable!("exactly N elements were read")
+                };
+                Ok(Fixed { items, len })
+            }
+        }
+
+        d.deserialize_tuple(N, FixedVisitor(PhantomData))
+    }
 }

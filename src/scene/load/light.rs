@@ -9,9 +9,9 @@ pub(super) fn light(
 ) -> Result<LinearLight, SceneError> {
     let l = desc.get_ref();
     let ctx = format!("light {}", i + 1);
-    let a = vec3(*l.a.get_ref());
-    let b = vec3(*l.b.get_ref());
-    let color = l.color.as_ref().map_or([1.0; 3], |c| *c.get_ref());
+    let a = vec3(**l.a.get_ref());
+    let b = vec3(**l.b.get_ref());
+    let color = l.color.as_ref().map_or([1.0; 3], |c| **c.get_ref());
     let intensity = l.intensity.as_ref().map_or(1.0, |v| *v.get_ref());
     let emission = l.emission.unwrap_or(Emission::Isotropic);
     let mut light = LinearLight::new(a, b, color, intensity, emission).map_err(|e| {

@@ -202,7 +202,7 @@ fn smooth_angle(cx: &Cx, ctx: &str, m: &MeshDesc) -> Result<f64, SceneError> {
 fn inline_triangles(
     cx: &Cx,
     ctx: &str,
-    tris: &Spanned<Vec<[[f64; 3]; 3]>>,
+    tris: &Spanned<Vec<Spanned<TriangleDesc>>>,
 ) -> Result<RawMesh, SceneError> {
     let t = tris.get_ref();
     if t.is_empty() {
@@ -212,7 +212,10 @@ fn inline_triangles(
             "triangles = []: expected at least one triangle [[x,y,z],[x,y,z],[x,y,z]]".into(),
         ));
     }
-    let positions: Vec<[f64; 3]> = t.iter().flatten().copied().collect();
+    let positions: Vec<[f64; 3]> = t
+        .iter()
+        .flat_map(|tri| tri.get_ref().iter().map(|v| **v.get_ref()))
+        .collect();
     let indices = (0..t.len() as u32)
         .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
         .collect();

@@ -13,7 +13,10 @@
 //! and placement), `transform`, `weld` (welding, degenerate triangles, normals); this file
 //! reads the document and runs them in order.
 
-use super::desc::{CameraDesc, LightDesc, MeshDesc, RenderDesc, Scale, SceneDesc, TransformDesc};
+use super::desc::{
+    CameraDesc, LightDesc, MeshDesc, RenderDesc, Scale, SceneDesc, TransformDesc, TriangleDesc,
+    Vec3,
+};
 use super::generators::{self, GeneratorError};
 use super::obj;
 use super::{Camera, Mesh, RenderSettings, Scene, Texture, MAX_SHININESS};
@@ -121,7 +124,7 @@ pub fn load_str_with_report(
         return Err(cx.toml_error(&e, true));
     }
     let desc: SceneDesc = toml::from_str(text).map_err(|e| cx.toml_error(&e, false))?;
-    if let Err((span, message)) = super::arity::check(text) {
+    if let Err((span, message)) = super::arity::check(&desc) {
         let context = cx.context_at(span.start);
         return Err(cx.err(Some(span), context, ErrorKind::Invalid(message)));
     }

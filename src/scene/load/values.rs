@@ -13,11 +13,11 @@ pub(super) fn vec3(v: [f64; 3]) -> DVec3 {
 
 pub(super) fn finite3(
     cx: &Cx,
-    v: &Spanned<[f64; 3]>,
+    v: &Spanned<Vec3>,
     context: &str,
     key: &str,
 ) -> Result<DVec3, SceneError> {
-    let x = vec3(*v.get_ref());
+    let x = vec3(**v.get_ref());
     if x.is_finite() {
         Ok(x)
     } else {
@@ -35,12 +35,12 @@ pub(super) fn finite3(
 /// A colour: finite and >= 0 (and <= 1 when `at_most_one`).
 pub(super) fn colour(
     cx: &Cx,
-    v: &Spanned<[f64; 3]>,
+    v: &Spanned<Vec3>,
     context: &str,
     key: &str,
     at_most_one: bool,
 ) -> Result<[f64; 3], SceneError> {
-    let c = *v.get_ref();
+    let c = **v.get_ref();
     let ok = c
         .iter()
         .all(|x| x.is_finite() && *x >= 0.0 && (!at_most_one || *x <= 1.0));
