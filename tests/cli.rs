@@ -427,39 +427,20 @@ fn probe_into_a_closed_pipe_stops_quietly() {
 #[test]
 fn tables_into_a_closed_pipe_stop_quietly() {
     stops_quietly(&["stability", "--cases", "1,2"], 0);
-    stops_quietly(
-        &[
-            "stats",
-            "scenes/teapot-grid.toml",
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--repeat",
-            "1",
-            "--methods",
-            "rob",
-            "--resolutions",
-            "rob:90x10",
-        ],
-        0,
-    );
-    stops_quietly(
-        &[
-            "stats",
-            "scenes/teapot-grid.toml",
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--repeat",
-            "1",
-            "--resolutions",
-            "rob:90x10",
-            "--csv",
-        ],
-        0,
-    );
+    let stats = [
+        "stats",
+        "scenes/teapot-grid.toml",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--repeat",
+        "1",
+        "--resolutions",
+        "rob:90x10",
+    ];
+    stops_quietly(&[&stats[..], &["--methods", "rob"]].concat(), 0);
+    stops_quietly(&[&stats[..], &["--csv"]].concat(), 0);
     stops_quietly(
         &[
             "scaling",

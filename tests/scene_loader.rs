@@ -47,6 +47,18 @@ fn check(e: &SceneError, line: usize, words: &[&str]) {
     }
 }
 
+/// The test scene with one line of its camera replaced.
+fn camera_with(line: &str, instead: &str) -> String {
+    format!("{}{LIGHT}{TRI}", CAMERA.replace(line, instead))
+}
+
+/// `text` is refused with a message naming the line of `at` and every one of `words`.
+fn refused(text: &str, at: &str, words: &[&str]) -> SceneError {
+    let e = err(text);
+    check(&e, line_of(text, at), words);
+    e
+}
+
 #[test]
 fn minimal_scene_loads_with_defaults() {
     let (s, r) = parse(&format!("{CAMERA}{LIGHT}{TRI}")).unwrap();
@@ -141,25 +153,19 @@ fn empty_file_lacks_camera() {
 #[test]
 fn syntax_error_has_its_line() {
     let text = format!("{CAMERA}{LIGHT}[[mesh]]\ntriangles = [[[0, 0, 0], [1, 0 0], [0, 1, 0]]]\n");
-    let e = err(&text);
+    let e = refused(&text, "triangles", &["syntax", "expected"]);
     assert!(matches!(*e.kind, ErrorKind::Syntax(_)), "{e:?}");
-    check(&e, line_of(&text, "triangles"), &["syntax", "expected"]);
     assert!(!e.to_string().contains('\n'), "one line: {e}");
     let text = format!("{CAMERA}{LIGHT}{TRI}[render\nspp = 4\n");
-    check(&err(&text), line_of(&text, "[render"), &["syntax"]);
+    refused(&text, "[render", &["syntax"]);
 }
 
 #[test]
 fn unknown_key() {
     let text =
         format!("{CAMERA}{LIGHT}[[light]]\na = [0, 0, 4]\nb = [0, 1, 4]\nintensty = 2\n{TRI}");
-    let e = err(&text);
+    let e = refused(&text, "intensty", &["light 2", "intensty", "expected"]);
     assert!(matches!(*e.kind, ErrorKind::Schema(_)), "{e:?}");
-    check(
-        &e,
-        line_of(&text, "intensty"),
-        &["light 2", "intensty", "expected"],
-    );
 }
 
 #[test]
@@ -168,9 +174,8 @@ fn wrong_type() {
         "{}{LIGHT}{TRI}",
         CAMERA.replace("width = 64", "width = \"640\"")
     );
-    let e = err(&text);
+    let e = refused(&text, "width", &["camera", "expected"]);
     assert!(matches!(*e.kind, ErrorKind::Schema(_)), "{e:?}");
-    check(&e, line_of(&text, "width"), &["camera", "expected"]);
 }
 
 #[test]
@@ -185,40 +190,26 @@ fn missing_key() {
 #[test]
 fn zero_length_light() {
     let text = format!("{CAMERA}{LIGHT}[[light]]\na = [0, 0, 3]\nb = [0, 0, 3]\n{TRI}");
-    let e = err(&text);
-    assert!(matches!(*e.kind, ErrorKind::Light(_)), "{e:?}");
-    check(
-        &e,
-        line_of(&text, "b = [0, 0, 3]"),
+    let e = refused(
+        &text,
+        "b = [0, 0, 3]",
         &["light 2", "zero length", "expected"],
     );
+    assert!(matches!(*e.kind, ErrorKind::Light(_)), "{e:?}");
 }
 
 #[test]
 fn non_finite_light() {
     for bad in ["nan", "inf", "-inf"] {
         let text = format!("{CAMERA}[[light]]\na = [0, {bad}, 3]\nb = [0, 0, 4]\n{TRI}");
-        let e = err(&text);
+        let e = refused(&text, bad, &["light 1", "non-finite", "expected"]);
         assert!(matches!(*e.kind, ErrorKind::Light(_)), "{e:?}");
-        check(
-            &e,
-            line_of(&text, bad),
-            &["light 1", "non-finite", "expected"],
-        );
     }
     let text = format!("{CAMERA}[[light]]\na = [0, 0, 3]\nb = [0, 0, 4]\nintensity = nan\n{TRI}");
-    check(
-        &err(&text),
-        line_of(&text, "intensity"),
-        &["light 1", "intensity"],
-    );
+    refused(&text, "intensity", &["light 1", "intensity"]);
     let text =
         format!("{CAMERA}[[light]]\na = [0, 0, 3]\nb = [0, 0, 4]\ncolor = [1, -1, 1]\n{TRI}");
-    check(
-        &err(&text),
-        line_of(&text, "color"),
-        &["light 1", "negative color"],
-    );
+    refused(&text, "color", &["light 1", "negative color"]);
 }
 
 #[test]
@@ -243,13 +234,12 @@ fn absurd_resolution() {
             .replace("width = 64", "width = 100000")
             .replace("height = 48", "height = 100000")
     );
-    let e = err(&text);
-    assert!(matches!(*e.kind, ErrorKind::Invalid(_)), "{e:?}");
-    check(
-        &e,
-        line_of(&text, "width"),
+    let e = refused(
+        &text,
+        "width",
         &["camera", "width = 100000", "at most 65536"],
     );
+    assert!(matches!(*e.kind, ErrorKind::Invalid(_)), "{e:?}");
     // Each side fine, too many pixels.
     let text = format!(
         "{}{LIGHT}{TRI}",
@@ -257,42 +247,21 @@ fn absurd_resolution() {
             .replace("width = 64", "width = 65536")
             .replace("height = 48", "height = 8192")
     );
-    check(&err(&text), line_of(&text, "width"), &["2^28"]);
-    let text = format!(
-        "{}{LIGHT}{TRI}",
-        CAMERA.replace("height = 48", "height = 0")
-    );
-    check(
-        &err(&text),
-        line_of(&text, "height"),
-        &["height = 0", "expected"],
-    );
-    let text = format!(
-        "{}{LIGHT}{TRI}",
-        CAMERA.replace("height = 48", "height = -3")
-    );
-    check(&err(&text), line_of(&text, "height"), &["expected"]);
+    refused(&text, "width", &["2^28"]);
+    let text = camera_with("height = 48", "height = 0");
+    refused(&text, "height", &["height = 0", "expected"]);
+    let text = camera_with("height = 48", "height = -3");
+    refused(&text, "height", &["expected"]);
 }
 
 #[test]
 fn bad_camera_values() {
     let text = format!("{CAMERA}fov_deg = 180\n{LIGHT}{TRI}");
-    check(
-        &err(&text),
-        line_of(&text, "fov_deg"),
-        &["fov_deg = 180", "(0, 180)"],
-    );
+    refused(&text, "fov_deg", &["fov_deg = 180", "(0, 180)"]);
     let text = format!("{CAMERA}up = [0, 10, -4]\n{LIGHT}{TRI}");
-    check(&err(&text), line_of(&text, "up ="), &["parallel"]);
-    let text = format!(
-        "{}{LIGHT}{TRI}",
-        CAMERA.replace("look_at = [0, 0, 0]", "look_at = [0, -5, 2]")
-    );
-    check(
-        &err(&text),
-        line_of(&text, "look_at"),
-        &["look_at equals eye"],
-    );
+    refused(&text, "up =", &["parallel"]);
+    let text = camera_with("look_at = [0, 0, 0]", "look_at = [0, -5, 2]");
+    refused(&text, "look_at", &["look_at equals eye"]);
 }
 
 #[test]
@@ -315,23 +284,18 @@ fn bad_render_values() {
         check(&e, line_of(&text, first), &["render", "expected"]);
     }
     let text = format!("{base}shadows = \"exact\"\n");
-    check(
-        &err(&text),
-        line_of(&text, "shadows"),
-        &["exact", "expected"],
-    );
+    refused(&text, "shadows", &["exact", "expected"]);
 }
 
 #[test]
 fn mesh_with_no_or_two_sources() {
     let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"cube.obj\"\ntriangles = [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]\n");
-    let e = err(&text);
-    assert!(matches!(*e.kind, ErrorKind::Invalid(_)), "{e:?}");
-    check(
-        &e,
-        line_of(&text, "triangles"),
+    let e = refused(
+        &text,
+        "triangles",
         &["mesh 1", "`obj`", "`triangles`", "expected exactly one"],
     );
+    assert!(matches!(*e.kind, ErrorKind::Invalid(_)), "{e:?}");
     let text = format!("{CAMERA}{LIGHT}{TRI}[[mesh]]\nmaterial = {{ albedo = [1, 1, 1] }}\n");
     let e = err(&text);
     let header = text.rfind("[[mesh]]").unwrap();
@@ -341,89 +305,69 @@ fn mesh_with_no_or_two_sources() {
 
 #[test]
 fn bad_material_and_transform() {
-    let text = format!("{CAMERA}{LIGHT}{TRI}material = {{ albedo = [0.5, -0.1, 0.5] }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "material"),
-        &["mesh 1", "albedo", "[0, 1]"],
-    );
-    let text = format!("{CAMERA}{LIGHT}{TRI}material = {{ albedo = [0.5, nan, 0.5] }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "material"),
-        &["albedo", "finite"],
-    );
-    let text = format!("{CAMERA}{LIGHT}{TRI}transform = {{ scale = [1, 0, 1] }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "transform"),
-        &["scale", "nonzero"],
-    );
-    let text = format!("{CAMERA}{LIGHT}{TRI}transform = {{ scale = \"big\" }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "transform"),
-        &["a number or an array of 3 numbers"],
-    );
-    let text = format!("{CAMERA}{LIGHT}{TRI}transform = {{ rotate = [0, 0, 90] }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "transform"),
-        &["rotate", "expected"],
-    );
+    for (entry, key, words) in [
+        (
+            "material = { albedo = [0.5, -0.1, 0.5] }",
+            "material",
+            &["mesh 1", "albedo", "[0, 1]"][..],
+        ),
+        (
+            "material = { albedo = [0.5, nan, 0.5] }",
+            "material",
+            &["albedo", "finite"],
+        ),
+        (
+            "transform = { scale = [1, 0, 1] }",
+            "transform",
+            &["scale", "nonzero"],
+        ),
+        (
+            "transform = { scale = \"big\" }",
+            "transform",
+            &["a number or an array of 3 numbers"],
+        ),
+        (
+            "transform = { rotate = [0, 0, 90] }",
+            "transform",
+            &["rotate", "expected"],
+        ),
+    ] {
+        let text = format!("{CAMERA}{LIGHT}{TRI}{entry}\n");
+        refused(&text, key, words);
+    }
 }
 
 #[test]
 fn missing_obj() {
     let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"nowhere/missing.obj\"\n");
-    let e = err(&text);
-    assert!(matches!(*e.kind, ErrorKind::Obj { .. }), "{e:?}");
-    check(
-        &e,
-        line_of(&text, "obj ="),
+    let e = refused(
+        &text,
+        "obj =",
         &["mesh 1", "nowhere/missing.obj", "expected"],
     );
+    assert!(matches!(*e.kind, ErrorKind::Obj { .. }), "{e:?}");
 }
 
+/// An OBJ file that is cut off, refers to a vertex it lacks or holds a non-finite vertex:
+/// the error names the OBJ file and its line, at the scene's `obj` line.
 #[test]
-fn truncated_obj() {
-    let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"truncated.obj\"\n");
-    let e = err(&text);
-    assert!(
-        matches!(*e.kind, ErrorKind::Obj { line: Some(4), .. }),
-        "{e:?}"
-    );
-    check(
-        &e,
-        line_of(&text, "obj ="),
-        &["truncated.obj:4", "expected 3"],
-    );
-}
-
-#[test]
-fn obj_face_with_missing_vertex() {
-    let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"bad_index.obj\"\n");
-    let e = err(&text);
-    assert!(
-        matches!(*e.kind, ErrorKind::Obj { line: Some(6), .. }),
-        "{e:?}"
-    );
-    check(
-        &e,
-        line_of(&text, "obj ="),
-        &["bad_index.obj:6", "vertex 9", "expected"],
-    );
-}
-
-#[test]
-fn obj_non_finite_vertex() {
-    let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"nan.obj\"\n");
-    let e = err(&text);
-    assert!(
-        matches!(*e.kind, ErrorKind::Obj { line: Some(3), .. }),
-        "{e:?}"
-    );
-    check(&e, line_of(&text, "obj ="), &["nan.obj:3", "finite"]);
+fn obj_errors_name_the_obj_line() {
+    for (file, line, words) in [
+        ("truncated.obj", 4, &["truncated.obj:4", "expected 3"][..]),
+        (
+            "bad_index.obj",
+            6,
+            &["bad_index.obj:6", "vertex 9", "expected"],
+        ),
+        ("nan.obj", 3, &["nan.obj:3", "finite"]),
+    ] {
+        let text = format!("{CAMERA}{LIGHT}[[mesh]]\nobj = \"{file}\"\n");
+        let e = refused(&text, "obj =", words);
+        assert!(
+            matches!(*e.kind, ErrorKind::Obj { line: Some(l), .. } if l == line),
+            "{e:?}"
+        );
+    }
 }
 
 #[test]
@@ -445,21 +389,12 @@ fn unknown_generator() {
     let text = format!(
         "{CAMERA}{LIGHT}[[mesh]]\ngenerator = \"no-such-thing\"\nparams = {{ size = 1 }}\n"
     );
-    let e = err(&text);
+    let e = refused(&text, "params", &["mesh 1", "no-such-thing"]);
     assert!(matches!(*e.kind, ErrorKind::Generator(_)), "{e:?}");
-    check(&e, line_of(&text, "params"), &["mesh 1", "no-such-thing"]);
     let text = format!("{CAMERA}{LIGHT}[[mesh]]\ngenerator = \"no-such-thing\"\n");
-    check(
-        &err(&text),
-        line_of(&text, "generator"),
-        &["mesh 1", "no-such-thing"],
-    );
+    refused(&text, "generator", &["mesh 1", "no-such-thing"]);
     let text = format!("{CAMERA}{LIGHT}{TRI}params = {{ size = 1 }}\n");
-    check(
-        &err(&text),
-        line_of(&text, "params"),
-        &["`params` without `generator`"],
-    );
+    refused(&text, "params", &["`params` without `generator`"]);
 }
 
 #[test]
@@ -497,11 +432,7 @@ fn degenerate_triangles_are_skipped_and_counted() {
 
     let text =
         format!("{CAMERA}{LIGHT}[[mesh]]\ntriangles = [[[0, 0, 0], [0, 0, 0], [0, 1, 0]]]\n");
-    check(
-        &err(&text),
-        line_of(&text, "triangles"),
-        &["mesh 1", "degenerate", "expected"],
-    );
+    refused(&text, "triangles", &["mesh 1", "degenerate", "expected"]);
 }
 
 #[test]
@@ -663,11 +594,7 @@ fn context_survives_multi_line_arrays() {
         "{CAMERA}{LIGHT}[[mesh]]\ntriangles = [\n  [[0, 0, 0], [1, 0, 0], [0, 1, 0]],\n]\n\
          [[mesh]]\nobj = \"cube.obj\"\nmaterial = {{ albedo = [1, 1, 1], shiny = true }}\n"
     );
-    check(
-        &err(&text),
-        line_of(&text, "material"),
-        &["mesh 2", "shiny", "expected"],
-    );
+    refused(&text, "material", &["mesh 2", "shiny", "expected"]);
 }
 
 /// Texture coordinates and normals are held to the rule of vertices: a coordinate that is
