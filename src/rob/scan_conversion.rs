@@ -162,6 +162,9 @@ impl SpanPlan {
         Self::with_occluders(light, std::borrow::Cow::Owned(occ), opts, filter)
     }
 
+    /// The build's phases: the occluders into the light's frame (culled where valid), the
+    /// receiver filter, the parallel scan-conversion, the spans gathered and sorted, and
+    /// each cell's entry count.
     fn with_occluders(
         light: &LinearLight,
         occ: std::borrow::Cow<'_, Occluders>,
@@ -170,7 +173,6 @@ impl SpanPlan {
     ) -> SpanPlan {
         let start = Instant::now();
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
-        let cells = (n * m) as usize;
         let frame = LightFrame::new(light);
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
         let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
@@ -178,242 +180,46 @@ impl SpanPlan {
         drop(cull);
         drop(occ);
 
-        // Per cell, the largest r of the receivers that read it (0: none reads it), and the
-        // sectors that hold a receiver. A query walks only entries with r_min < r_P, so an
-        // entry with r_min >= that largest r is never read by any of these receivers and is
-        // not stored. The r here is computed exactly as the query computes it (same frame,
-        // same hypot), so the comparison is exact, not a tolerance.
-        let r_max: Option<Vec<f64>> = filter.map(|rs| {
-            // In parallel over fixed chunks: each chunk's (cell, r) pairs, a run of
-            // consecutive receivers in one cell (neighbouring pixels, mostly) kept as one
-            // pair with the run's largest r; then the maxima in one pass.
-            let runs: Vec<Vec<(u32, f64)>> = rs
-                .par_chunks(4096)
-                .map(|ch| {
-                    let mut out: Vec<(u32, f64)> = Vec::new();
-                    for &x in ch {
-                        let p = frame.to_frame(x);
-                        let r = p.x.hypot(p.y);
-                        // psi is not needed here: the cell only (Cyl would compute it).
-                        let cell = cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m);
-                        match out.last_mut() {
-                            Some((c, rm)) if *c == cell => *rm = rm.max(r),
-                            _ => out.push((cell, r)),
-                        }
-                    }
-                    out
-                })
-                .collect();
-            let mut r_max = vec![0.0f64; cells];
-            for (cell, r) in runs.into_iter().flatten() {
-                let rm = &mut r_max[cell as usize];
-                *rm = rm.max(r);
-            }
-            r_max
-        });
-        let sector_needed: Option<Vec<bool>> = r_max.as_ref().map(|rm| {
-            rm.chunks(m as usize)
-                .map(|c| c.iter().any(|&r| r > 0.0))
-                .collect()
-        });
-        // Whether an entry with this r_min in this cell can be read by some receiver.
-        let wanted =
-            |cell: usize, r_min: f32| r_max.as_ref().is_none_or(|rm| (r_min as f64) < rm[cell]);
-
-        // Each sector's theta range, widened by SECTOR_PAD, with the directions of its ends.
-        let sector_limits: Vec<[(f64, [f64; 2]); 2]> = (0..n)
-            .map(|i| {
-                let lo = TAU * i as f64 / n as f64 - SECTOR_PAD;
-                let hi = TAU * (i + 1) as f64 / n as f64 + SECTOR_PAD;
-                [(lo, [lo.cos(), lo.sin()]), (hi, [hi.cos(), hi.sin()])]
-            })
-            .collect();
-
-        // Cylindrical scan-conversion, in parallel over fixed chunks of triangles so that
-        // piece numbering (and so the output) does not depend on the thread count. Small
-        // enough that a scene of a few thousand triangles still splits across the cores.
-        const CHUNK: usize = 512;
-        struct Part {
-            pieces: Vec<Piece>,
-            decomposed: usize,
-            spans: Vec<Span>,
-            axis: Vec<f64>,
-            edge_on: usize,
-        }
+        let r_max = filter.map(|rs| receiver_reach(&frame, rs, n, m));
+        let scan = Scan {
+            n,
+            m,
+            sector_needed: r_max.as_ref().map(|rm| {
+                rm.chunks(m as usize)
+                    .map(|c| c.iter().any(|&r| r > 0.0))
+                    .collect()
+            }),
+            r_max: r_max.as_deref(),
+            sector_limits: sector_limits(n),
+        };
+        // In parallel over fixed chunks of triangles so that piece numbering (and so the
+        // output) does not depend on the thread count.
         let parts: Vec<Part> = tris
             .par_chunks(CHUNK)
             .enumerate()
-            .map(|(ci, chunk)| {
-                let mut part = Part {
-                    pieces: Vec::with_capacity(chunk.len() * 2),
-                    decomposed: 0,
-                    spans: Vec::with_capacity(chunk.len() * 4),
-                    axis: Vec::new(),
-                    edge_on: 0,
-                };
-                for (k, t) in chunk.iter().enumerate() {
-                    match decompose(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
-                        AxisContact::EdgeOn => part.edge_on += 1,
-                        AxisContact::At(z) => part.axis.push(z),
-                        AxisContact::None => {}
-                    }
-                }
-                for (pi, p) in part.pieces.iter().enumerate() {
-                    let [a, b] = p.theta;
-                    let (i0, i1) = (sector_of(a, n), sector_of(b, n));
-                    let dir = |t: f64| [t.cos(), t.sin()];
-                    let (da, db) = (dir(a), dir(b));
-                    for i in i0..=i1 {
-                        if sector_needed.as_ref().is_some_and(|s| !s[i as usize]) {
-                            continue;
-                        }
-                        let [(lo_s, dlo_s), (hi_s, dhi_s)] = sector_limits[i as usize];
-                        // max(lo_s, a) and min(hi_s, b), with their directions.
-                        let (lo, dlo) = if lo_s >= a { (lo_s, dlo_s) } else { (a, da) };
-                        let (hi, dhi) = if hi_s <= b { (hi_s, dhi_s) } else { (b, db) };
-                        if hi < lo {
-                            continue;
-                        }
-                        let (r_min, hav_phi_max, hav_psi_max) = span_bounds_dir(p, dlo, dhi);
-                        let hav_phi_up = f32_up(hav_phi_max);
-                        let hav_psi_up = f32_up(hav_psi_max);
-                        let (b0, b1) = bands_of_span(hav_phi_up as f64, hav_psi_up as f64, m);
-                        let r_min = f32_down(r_min).max(0.0);
-                        let base = (i * m) as usize;
-                        if !(b0..=b1).any(|j| wanted(base + j as usize, r_min)) {
-                            continue;
-                        }
-                        part.spans.push(Span {
-                            sector: i,
-                            bands: [b0, b1],
-                            entry: Entry {
-                                r_min,
-                                th_min: f32_down(lo),
-                                th_max: f32_up(hi),
-                                hav_phi_max: hav_phi_up,
-                                hav_psi_max: hav_psi_up,
-                                piece: pi as u32,
-                            },
-                        });
-                    }
-                }
-                // Only the pieces some span refers to are kept (with a receiver filter most
-                // are not: a piece no receiver can read), renumbered in their scan order so
-                // that ids still sort as before and the cells' order is unchanged.
-                part.decomposed = part.pieces.len();
-                let mut new_id = vec![u32::MAX; part.pieces.len()];
-                for sp in &part.spans {
-                    new_id[sp.entry.piece as usize] = 0;
-                }
-                let mut kept = 0u32;
-                for id in new_id.iter_mut() {
-                    if *id == 0 {
-                        *id = kept;
-                        kept += 1;
-                    }
-                }
-                let mut k = 0;
-                part.pieces.retain(|_| {
-                    k += 1;
-                    new_id[k - 1] != u32::MAX
-                });
-                for sp in &mut part.spans {
-                    sp.entry.piece = new_id[sp.entry.piece as usize];
-                }
-                // Exact sizes: every part is alive while they are gathered below.
-                part.pieces.shrink_to_fit();
-                part.spans.shrink_to_fit();
-                part
-            })
+            .map(|(ci, chunk)| scan.chunk(ci, chunk))
             .collect();
-
-        // The pieces stay in their chunks' vectors (see PieceStore); the spans are gathered
-        // with their pieces' ids.
-        let mut store = PieceStore::with_shift(
-            parts.len(),
-            parts.iter().map(|p| p.pieces.len()).max().unwrap_or(0),
-        );
-        let mut spans = Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum());
-        let mut axis_hits = Vec::new();
-        let mut edge_on = 0;
-        let mut decomposed = 0;
-        for (ci, p) in parts.into_iter().enumerate() {
-            decomposed += p.decomposed;
-            let base = store.base(ci);
-            spans.extend(p.spans.iter().map(|s| {
-                let mut s = *s;
-                s.entry.piece |= base;
-                s
-            }));
-            store.push(p.pieces);
-            axis_hits.extend_from_slice(&p.axis);
-            edge_on += p.edge_on;
-        }
-        let pieces = store;
+        let g = gather(parts);
+        let mut spans = g.spans;
         // One sort of the spans by (sector, r_min, piece) orders every cell: the scatter
-        // below keeps that order. Each piece has at most one span per sector, so the key is
-        // unique and the order does not depend on the thread count.
+        // into cells keeps that order. Each piece has at most one span per sector, so the key
+        // is unique and the order does not depend on the thread count.
         spans.par_sort_unstable_by(|x, y| {
             x.sector
                 .cmp(&y.sector)
                 .then(x.entry.r_min.total_cmp(&y.entry.r_min))
                 .then(x.entry.piece.cmp(&y.entry.piece))
         });
-        let mut sector_start = Vec::with_capacity(n as usize + 1);
-        sector_start.push(0usize);
-        let mut at = 0usize;
-        for i in 0..n {
-            at += spans[at..].partition_point(|s| s.sector == i);
-            sector_start.push(at);
-        }
-
-        // Count per cell, sector by sector in parallel (a sector owns m consecutive cells).
-        let mut counts = vec![0u32; cells];
-        counts
-            .par_chunks_mut(m as usize)
-            .enumerate()
-            .for_each(|(i, cnt)| {
-                for s in &spans[sector_start[i]..sector_start[i + 1]] {
-                    for j in s.bands[0]..=s.bands[1] {
-                        if wanted(i * m as usize + j as usize, s.entry.r_min) {
-                            cnt[j as usize] += 1;
-                        }
-                    }
-                }
-            });
-        if let (Some(rs), true) = (filter, std::env::var_os("PB").is_some()) {
-            let mut nrec = vec![0u64; cells];
-            for &x in rs {
-                let p = frame.to_frame(x);
-                let r = p.x.hypot(p.y);
-                nrec[cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m) as usize] += 1;
-            }
-            let tot: f64 = (0..cells).map(|c| nrec[c] as f64 * counts[c] as f64).sum();
-            for thr in [100u64, 300, 1000, 3000] {
-                let sel: f64 = (0..cells)
-                    .filter(|&c| nrec[c] >= thr && counts[c] >= 64)
-                    .map(|c| nrec[c] as f64 * counts[c] as f64)
-                    .sum();
-                let ent: u64 = (0..cells)
-                    .filter(|&c| nrec[c] >= thr && counts[c] >= 64)
-                    .map(|c| counts[c] as u64)
-                    .sum();
-                eprintln!(
-                    "thr {thr}: walk share {:.3}, entries {} of {}",
-                    sel / tot,
-                    ent,
-                    counts.iter().map(|&c| c as u64).sum::<u64>()
-                );
-            }
-        }
+        let sector_start = sector_starts(&spans, n);
+        let counts = scan.count_entries(&spans, &sector_start);
+        drop(scan);
         let entries: u64 = counts.iter().map(|&c| c as u64).sum();
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
-        let pieces = Arc::new(pieces);
         let stats = BuildStats {
             triangles,
             culled,
-            edge_on,
-            pieces: decomposed,
+            edge_on: g.edge_on,
+            pieces: g.decomposed,
             spans: spans.len(),
             entries: entries as usize,
             cells_filled,
@@ -430,8 +236,8 @@ impl SpanPlan {
             sector_start,
             counts,
             r_max,
-            pieces,
-            axis_hits: Arc::new(axis_hits),
+            pieces: Arc::new(g.pieces),
+            axis_hits: Arc::new(g.axis_hits),
             stats,
         };
         plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
@@ -570,4 +376,247 @@ impl SpanPlan {
         };
         rob
     }
+}
+
+/// Triangles per chunk of the parallel scan: small enough that a scene of a few thousand
+/// triangles still splits across the cores.
+const CHUNK: usize = 512;
+
+/// The receiver filter: per cell, the largest r of the receivers `rs` that read it (0: none
+/// reads it). A query walks only entries with r_min < r_P, so an entry with r_min >= that
+/// largest r is never read by any of these receivers and is not stored. The r here is
+/// computed exactly as the query computes it (same frame, same hypot), so the comparison is
+/// exact, not a tolerance.
+fn receiver_reach(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> Vec<f64> {
+    // In parallel over fixed chunks: each chunk's (cell, r) pairs, a run of consecutive
+    // receivers in one cell (neighbouring pixels, mostly) kept as one pair with the run's
+    // largest r; then the maxima in one pass.
+    let runs: Vec<Vec<(u32, f64)>> = rs
+        .par_chunks(4096)
+        .map(|ch| {
+            let mut out: Vec<(u32, f64)> = Vec::new();
+            for &x in ch {
+                let p = frame.to_frame(x);
+                let r = p.x.hypot(p.y);
+                // psi is not needed here: the cell only (Cyl would compute it).
+                let cell = cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m);
+                match out.last_mut() {
+                    Some((c, rm)) if *c == cell => *rm = rm.max(r),
+                    _ => out.push((cell, r)),
+                }
+            }
+            out
+        })
+        .collect();
+    let mut r_max = vec![0.0f64; (n * m) as usize];
+    for (cell, r) in runs.into_iter().flatten() {
+        let rm = &mut r_max[cell as usize];
+        *rm = rm.max(r);
+    }
+    r_max
+}
+
+/// Each sector's theta range, widened by SECTOR_PAD, with the directions of its ends.
+fn sector_limits(n: u32) -> Vec<[(f64, [f64; 2]); 2]> {
+    (0..n)
+        .map(|i| {
+            let lo = TAU * i as f64 / n as f64 - SECTOR_PAD;
+            let hi = TAU * (i + 1) as f64 / n as f64 + SECTOR_PAD;
+            [(lo, [lo.cos(), lo.sin()]), (hi, [hi.cos(), hi.sin()])]
+        })
+        .collect()
+}
+
+/// Where the spans of each sector start in spans sorted by sector (n + 1 offsets).
+fn sector_starts(spans: &[Span], n: u32) -> Vec<usize> {
+    let mut sector_start = Vec::with_capacity(n as usize + 1);
+    sector_start.push(0usize);
+    let mut at = 0usize;
+    for i in 0..n {
+        at += spans[at..].partition_point(|s| s.sector == i);
+        sector_start.push(at);
+    }
+    sector_start
+}
+
+/// What the scan of one chunk of triangles made.
+struct Part {
+    pieces: Vec<Piece>,
+    /// Pieces made before those no span refers to were dropped.
+    decomposed: usize,
+    spans: Vec<Span>,
+    axis: Vec<f64>,
+    edge_on: usize,
+}
+
+/// The scan-conversion's settings, shared by every chunk.
+struct Scan<'f> {
+    n: u32,
+    m: u32,
+    /// Per cell, the receiver filter's largest r (None: no filter).
+    r_max: Option<&'f [f64]>,
+    /// Per sector, whether a receiver reads one of its cells (None: no filter).
+    sector_needed: Option<Vec<bool>>,
+    sector_limits: Vec<[(f64, [f64; 2]); 2]>,
+}
+
+impl Scan<'_> {
+    /// Whether an entry with this r_min in this cell can be read by some receiver.
+    #[inline]
+    fn wanted(&self, cell: usize, r_min: f32) -> bool {
+        self.r_max.is_none_or(|rm| (r_min as f64) < rm[cell])
+    }
+
+    /// Chunk `ci` of the triangles: its pieces (section 3.3.3), their spans, and only the
+    /// pieces some span refers to.
+    fn chunk(&self, ci: usize, chunk: &[[DVec3; 3]]) -> Part {
+        let mut part = Part {
+            pieces: Vec::with_capacity(chunk.len() * 2),
+            decomposed: 0,
+            spans: Vec::with_capacity(chunk.len() * 4),
+            axis: Vec::new(),
+            edge_on: 0,
+        };
+        for (k, t) in chunk.iter().enumerate() {
+            match decompose(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
+                AxisContact::EdgeOn => part.edge_on += 1,
+                AxisContact::At(z) => part.axis.push(z),
+                AxisContact::None => {}
+            }
+        }
+        for (pi, p) in part.pieces.iter().enumerate() {
+            self.spans_of(pi as u32, p, &mut part.spans);
+        }
+        part.decomposed = part.pieces.len();
+        keep_referenced(&mut part);
+        part
+    }
+
+    /// The spans of piece `p` (id `pi` in its chunk): the piece restricted to each sector it
+    /// meets, with its bounds rounded outward (section 3.3.2), kept where a receiver can read
+    /// it.
+    fn spans_of(&self, pi: u32, p: &Piece, out: &mut Vec<Span>) {
+        let (n, m) = (self.n, self.m);
+        let [a, b] = p.theta;
+        let (i0, i1) = (sector_of(a, n), sector_of(b, n));
+        let dir = |t: f64| [t.cos(), t.sin()];
+        let (da, db) = (dir(a), dir(b));
+        for i in i0..=i1 {
+            if self.sector_needed.as_ref().is_some_and(|s| !s[i as usize]) {
+                continue;
+            }
+            let [(lo_s, dlo_s), (hi_s, dhi_s)] = self.sector_limits[i as usize];
+            // max(lo_s, a) and min(hi_s, b), with their directions.
+            let (lo, dlo) = if lo_s >= a { (lo_s, dlo_s) } else { (a, da) };
+            let (hi, dhi) = if hi_s <= b { (hi_s, dhi_s) } else { (b, db) };
+            if hi < lo {
+                continue;
+            }
+            let (r_min, hav_phi_max, hav_psi_max) = span_bounds_dir(p, dlo, dhi);
+            let hav_phi_up = f32_up(hav_phi_max);
+            let hav_psi_up = f32_up(hav_psi_max);
+            let (b0, b1) = bands_of_span(hav_phi_up as f64, hav_psi_up as f64, m);
+            let r_min = f32_down(r_min).max(0.0);
+            let base = (i * m) as usize;
+            if !(b0..=b1).any(|j| self.wanted(base + j as usize, r_min)) {
+                continue;
+            }
+            out.push(Span {
+                sector: i,
+                bands: [b0, b1],
+                entry: Entry {
+                    r_min,
+                    th_min: f32_down(lo),
+                    th_max: f32_up(hi),
+                    hav_phi_max: hav_phi_up,
+                    hav_psi_max: hav_psi_up,
+                    piece: pi,
+                },
+            });
+        }
+    }
+
+    /// Entries of each cell (sector * m + band), after the receiver filter, sector by sector
+    /// in parallel (a sector owns m consecutive cells).
+    fn count_entries(&self, spans: &[Span], sector_start: &[usize]) -> Vec<u32> {
+        let m = self.m as usize;
+        let mut counts = vec![0u32; self.n as usize * m];
+        counts.par_chunks_mut(m).enumerate().for_each(|(i, cnt)| {
+            for s in &spans[sector_start[i]..sector_start[i + 1]] {
+                for j in s.bands[0]..=s.bands[1] {
+                    if self.wanted(i * m + j as usize, s.entry.r_min) {
+                        cnt[j as usize] += 1;
+                    }
+                }
+            }
+        });
+        counts
+    }
+}
+
+/// Keeps only the pieces some span of the part refers to (with a receiver filter most are
+/// not: a piece no receiver can read), renumbered in their scan order so that ids still
+/// sort as before and the cells' order is unchanged.
+fn keep_referenced(part: &mut Part) {
+    let mut new_id = vec![u32::MAX; part.pieces.len()];
+    for sp in &part.spans {
+        new_id[sp.entry.piece as usize] = 0;
+    }
+    let mut kept = 0u32;
+    for id in new_id.iter_mut() {
+        if *id == 0 {
+            *id = kept;
+            kept += 1;
+        }
+    }
+    let mut k = 0;
+    part.pieces.retain(|_| {
+        k += 1;
+        new_id[k - 1] != u32::MAX
+    });
+    for sp in &mut part.spans {
+        sp.entry.piece = new_id[sp.entry.piece as usize];
+    }
+    // Exact sizes: every part is alive while they are gathered.
+    part.pieces.shrink_to_fit();
+    part.spans.shrink_to_fit();
+}
+
+/// The parts' pieces, kept in their chunks' vectors (see PieceStore), and their spans
+/// gathered with their pieces' ids.
+struct Gathered {
+    pieces: PieceStore,
+    spans: Vec<Span>,
+    axis_hits: Vec<f64>,
+    edge_on: usize,
+    decomposed: usize,
+}
+
+/// The parts of the scan in chunk order, gathered (see `Gathered`).
+fn gather(parts: Vec<Part>) -> Gathered {
+    let mut pieces = PieceStore::with_shift(
+        parts.len(),
+        parts.iter().map(|p| p.pieces.len()).max().unwrap_or(0),
+    );
+    let mut g = Gathered {
+        pieces: PieceStore::default(),
+        spans: Vec::with_capacity(parts.iter().map(|p| p.spans.len()).sum()),
+        axis_hits: Vec::new(),
+        edge_on: 0,
+        decomposed: 0,
+    };
+    for (ci, p) in parts.into_iter().enumerate() {
+        g.decomposed += p.decomposed;
+        let base = pieces.base(ci);
+        g.spans.extend(p.spans.iter().map(|s| {
+            let mut s = *s;
+            s.entry.piece |= base;
+            s
+        }));
+        pieces.push(p.pieces);
+        g.axis_hits.extend_from_slice(&p.axis);
+        g.edge_on += p.edge_on;
+    }
+    g.pieces = pieces;
+    g
 }

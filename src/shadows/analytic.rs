@@ -368,6 +368,64 @@ struct Column<'c> {
     intervals: Option<&'c mut [Vec<[f64; 2]>]>,
 }
 
+/// The per-receiver work of `query_column`: the group's clipper queried, each light of
+/// the group integrated over its part of the visible intervals.
+struct Integrate<'q> {
+    members: &'q [Member<'q>],
+    group: &'q LightGroup,
+    clipper: Option<&'q dyn VisibleSet>,
+    to: Targets<'q>,
+}
+
+impl Integrate<'_> {
+    /// E, S and the visible fraction of receiver `ri` from each light of the group, into
+    /// `out` (one entry a light); its intervals, light by light, to `keep` where given.
+    fn one(
+        &self,
+        ri: usize,
+        (visible, hint, part): &mut Scratch,
+        c: &mut QueryCounters,
+        out: &mut [[f64; 3]],
+        mut keep: Option<&mut KeepFn>,
+    ) {
+        let r = &self.to.receivers[ri];
+        match self.clipper {
+            Some(v) => v.visible_coherent(r.x, visible, c, hint),
+            None => {
+                visible.clear();
+                visible.push([0.0, 1.0]);
+            }
+        }
+        let r = match self.to.kernel_at {
+            Some(kx) => Receiver { x: kx[ri], ..*r },
+            None => *r,
+        };
+        let single = self.members.len() == 1;
+        for (m, (o, mem)) in out.iter_mut().zip(self.members).enumerate() {
+            let ivs: &[[f64; 2]] = if single {
+                visible
+            } else {
+                self.group.restrict(m, visible, part);
+                part
+            };
+            let (e, sp) = evaluate(mem.light, &mem.geom, &r, ivs);
+            *o = [e, sp, ivs.iter().map(|iv| iv[1] - iv[0]).sum()];
+            if let Some(keep) = keep.as_deref_mut() {
+                keep(m, ivs);
+            }
+        }
+    }
+}
+
+fn fresh_scratch() -> Scratch {
+    (Vec::new(), Vec::new(), Vec::new())
+}
+
+fn add_counters(mut a: QueryCounters, b: QueryCounters) -> QueryCounters {
+    a += b;
+    a
+}
+
 /// The E, S (`evaluate`), visible fraction and (where kept) visible intervals of the
 /// group's lights `members` at the receivers of `to`, written into `col`: the group's
 /// clipper queried once per receiver, each light integrating its part; with no clipper
@@ -380,127 +438,104 @@ fn query_column(
     to: Targets,
     col: Column,
 ) -> QueryCounters {
-    let receivers = to.receivers;
-    let k = members.len();
-    // E, S and the visible fraction of receiver ri from each light of the group, into
-    // `out` (k entries); its intervals, light by light, to `keep` where given.
-    let one = |ri: usize,
-               (visible, hint, part): &mut Scratch,
-               c: &mut QueryCounters,
-               out: &mut [[f64; 3]],
-               mut keep: Option<&mut KeepFn>| {
-        let r = &receivers[ri];
-        match clipper {
-            Some(v) => v.visible_coherent(r.x, visible, c, hint),
-            None => {
-                visible.clear();
-                visible.push([0.0, 1.0]);
-            }
-        }
-        let r = match to.kernel_at {
-            Some(kx) => Receiver { x: kx[ri], ..*r },
-            None => *r,
-        };
-        for (m, (o, mem)) in out.iter_mut().zip(members).enumerate() {
-            let ivs: &[[f64; 2]] = if k == 1 {
-                visible
-            } else {
-                group.restrict(m, visible, part);
-                part
-            };
-            let (e, sp) = evaluate(mem.light, &mem.geom, &r, ivs);
-            *o = [e, sp, ivs.iter().map(|iv| iv[1] - iv[0]).sum()];
-            if let Some(keep) = keep.as_deref_mut() {
-                keep(m, ivs);
-            }
-        }
-    };
-    let fresh = || (Vec::new(), Vec::new(), Vec::new());
-    let nl = col.nl.max(1);
-    let keep = col.intervals.is_some();
-    let add = |mut a: QueryCounters, b: QueryCounters| {
-        a += b;
-        a
+    let work = Integrate {
+        members,
+        group,
+        clipper,
+        to,
     };
     match to.who {
-        // Every receiver: written in place, receiver-major rows of nl.
-        None => {
-            let mut ivs: Vec<Option<&mut [Vec<[f64; 2]>]>> = match col.intervals {
-                Some(v) => v.chunks_mut(CHUNK * nl).map(Some).collect(),
-                None => (0..receivers.len().div_ceil(CHUNK)).map(|_| None).collect(),
-            };
-            col.irradiance
-                .par_chunks_mut(CHUNK * nl)
-                .zip(col.specular.par_chunks_mut(CHUNK * nl))
-                .zip(col.fraction.par_chunks_mut(CHUNK * nl))
-                .zip(ivs.par_iter_mut())
-                .enumerate()
-                .map_init(fresh, |scratch, (ch, (((e, sp), f), iv))| {
-                    let mut c = QueryCounters::default();
-                    let mut out = vec![[0.0; 3]; k];
-                    // A run per chunk: the chunks are fixed, so nothing depends on the
-                    // thread count.
-                    scratch.1.clear();
-                    let r0 = ch * CHUNK;
-                    for i in 0..CHUNK.min(receivers.len() - r0) {
-                        let mut put = |m: usize, v: &[[f64; 2]]| {
-                            if let Some(iv) = iv.as_deref_mut() {
-                                iv[i * nl + members[m].li] = v.to_vec();
-                            }
-                        };
-                        let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
-                        one(r0 + i, scratch, &mut c, &mut out, keep);
-                        for (m, v) in members.iter().zip(&out) {
-                            let at = i * nl + m.li;
-                            [e[at], sp[at], f[at]] = *v;
-                        }
-                    }
-                    c
-                })
-                .reduce(QueryCounters::default, add)
-        }
-        // A subset: computed per chunk in parallel, then written in order.
-        Some(who) => {
-            type Part = (Vec<[f64; 3]>, Vec<Vec<[f64; 2]>>, QueryCounters);
-            let parts: Vec<Part> = who
-                .par_chunks(CHUNK)
-                .map_init(fresh, |scratch, ch| {
-                    let mut c = QueryCounters::default();
-                    let mut kept = Vec::new();
-                    let mut v = vec![[0.0; 3]; ch.len() * k];
-                    scratch.1.clear();
-                    for (i, &ri) in ch.iter().enumerate() {
-                        let mut put = |_: usize, iv: &[[f64; 2]]| kept.push(iv.to_vec());
-                        let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
-                        one(
-                            ri as usize,
-                            scratch,
-                            &mut c,
-                            &mut v[i * k..(i + 1) * k],
-                            keep,
-                        );
-                    }
-                    (v, kept, c)
-                })
-                .collect();
-            let mut ivs = col.intervals;
+        None => every_receiver(&work, col),
+        Some(who) => some_receivers(&work, who, col),
+    }
+}
+
+/// `query_column` for every receiver: written in place, receiver-major rows of nl.
+fn every_receiver(work: &Integrate, col: Column) -> QueryCounters {
+    let (members, receivers) = (work.members, work.to.receivers);
+    let k = members.len();
+    let nl = col.nl.max(1);
+    let keep = col.intervals.is_some();
+    let mut ivs: Vec<Option<&mut [Vec<[f64; 2]>]>> = match col.intervals {
+        Some(v) => v.chunks_mut(CHUNK * nl).map(Some).collect(),
+        None => (0..receivers.len().div_ceil(CHUNK)).map(|_| None).collect(),
+    };
+    col.irradiance
+        .par_chunks_mut(CHUNK * nl)
+        .zip(col.specular.par_chunks_mut(CHUNK * nl))
+        .zip(col.fraction.par_chunks_mut(CHUNK * nl))
+        .zip(ivs.par_iter_mut())
+        .enumerate()
+        .map_init(fresh_scratch, |scratch, (ch, (((e, sp), f), iv))| {
             let mut c = QueryCounters::default();
-            for (ch, (v, kept, pc)) in who.chunks(CHUNK).zip(parts) {
-                c += pc;
-                let mut kept = kept.into_iter();
-                for (&ri, vs) in ch.iter().zip(v.chunks(k)) {
-                    for (m, &[e, sp, f]) in members.iter().zip(vs) {
-                        let at = ri as usize * nl + m.li;
-                        (col.irradiance[at], col.specular[at], col.fraction[at]) = (e, sp, f);
-                        if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
-                            ivs[at] = iv;
-                        }
+            let mut out = vec![[0.0; 3]; k];
+            // A run per chunk: the chunks are fixed, so nothing depends on the thread
+            // count.
+            scratch.1.clear();
+            let r0 = ch * CHUNK;
+            for i in 0..CHUNK.min(receivers.len() - r0) {
+                let mut put = |m: usize, v: &[[f64; 2]]| {
+                    if let Some(iv) = iv.as_deref_mut() {
+                        iv[i * nl + members[m].li] = v.to_vec();
                     }
+                };
+                let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
+                work.one(r0 + i, scratch, &mut c, &mut out, keep);
+                for (m, v) in members.iter().zip(&out) {
+                    let at = i * nl + m.li;
+                    [e[at], sp[at], f[at]] = *v;
                 }
             }
             c
+        })
+        .reduce(QueryCounters::default, add_counters)
+}
+
+/// `query_column` for the receivers `who`: computed per chunk in parallel, then written in
+/// order.
+fn some_receivers(work: &Integrate, who: &[u32], col: Column) -> QueryCounters {
+    let members = work.members;
+    let k = members.len();
+    let nl = col.nl.max(1);
+    let keep = col.intervals.is_some();
+    type Part = (Vec<[f64; 3]>, Vec<Vec<[f64; 2]>>, QueryCounters);
+    let parts: Vec<Part> = who
+        .par_chunks(CHUNK)
+        .map_init(fresh_scratch, |scratch, ch| {
+            let mut c = QueryCounters::default();
+            let mut kept = Vec::new();
+            let mut v = vec![[0.0; 3]; ch.len() * k];
+            scratch.1.clear();
+            for (i, &ri) in ch.iter().enumerate() {
+                let mut put = |_: usize, iv: &[[f64; 2]]| kept.push(iv.to_vec());
+                let keep: Option<&mut KeepFn> = if keep { Some(&mut put) } else { None };
+                work.one(
+                    ri as usize,
+                    scratch,
+                    &mut c,
+                    &mut v[i * k..(i + 1) * k],
+                    keep,
+                );
+            }
+            (v, kept, c)
+        })
+        .collect();
+    let mut ivs = col.intervals;
+    let mut c = QueryCounters::default();
+    for (ch, (v, kept, pc)) in who.chunks(CHUNK).zip(parts) {
+        c += pc;
+        let mut kept = kept.into_iter();
+        for (&ri, vs) in ch.iter().zip(v.chunks(k)) {
+            for (m, &[e, sp, f]) in members.iter().zip(vs) {
+                let at = ri as usize * nl + m.li;
+                (col.irradiance[at], col.specular[at], col.fraction[at]) = (e, sp, f);
+                if let (Some(ivs), Some(iv)) = (ivs.as_deref_mut(), kept.next()) {
+                    ivs[at] = iv;
+                }
+            }
         }
     }
+    c
 }
 
 /// The timing split of one clipper over the receivers `who` (None: all): seconds of a
