@@ -116,7 +116,7 @@ impl Cx<'_> {
             .collect::<Vec<_>>()
             .join(": ");
         let message = if message.starts_with("missing field") && !message.contains("expected") {
-            format!("{message}: expected this key to be present (see README.md)")
+            format!("{message}: expected this key to be present (see docs/scene-format.md)")
         } else {
             message
         };

@@ -22,6 +22,50 @@ pub(super) fn degenerate(t: [[f32; 3]; 3]) -> bool {
     !above(area2, 0.0) || area2 <= 1e-12 * longest
 }
 
+/// The file's positions placed by `linear` and `translate`, its normals by the inverse
+/// transpose (dropped, with a warning, where one is zero or not finite), and its texture
+/// coordinates in f32.
+fn placed(raw: &RawMesh, linear: DMat3, translate: DVec3) -> Placed {
+    let mut warning = None;
+    let positions: Vec<[f32; 3]> = raw
+        .positions
+        .iter()
+        .map(|p| (linear * vec3(*p) + translate).as_vec3().to_array())
+        .collect();
+    let normal_matrix = linear.inverse().transpose();
+    let mut normals: Option<Vec<[f32; 3]>> = raw.normals.as_ref().map(|ns| {
+        ns.iter()
+            .map(|n| (normal_matrix * vec3(*n)).normalize().as_vec3().to_array())
+            .collect()
+    });
+    if normals
+        .as_ref()
+        .is_some_and(|ns| ns.iter().flatten().any(|x| !x.is_finite()))
+    {
+        normals = None;
+        warning =
+            Some("zero or non-finite normals in the file; normals generated instead".to_string());
+    }
+    let uvs: Option<Vec<[f32; 2]>> = raw
+        .texcoords
+        .as_ref()
+        .map(|t| t.iter().map(|c| c.map(|x| x as f32)).collect());
+    Placed {
+        positions,
+        normals,
+        uvs,
+        warning,
+    }
+}
+
+/// What `placed` gives.
+struct Placed {
+    positions: Vec<[f32; 3]>,
+    normals: Option<Vec<[f32; 3]>>,
+    uvs: Option<Vec<[f32; 2]>>,
+    warning: Option<String>,
+}
+
 /// Places, welds, cleans and classifies one mesh. Returns the mesh, the number of
 /// degenerate triangles skipped and a warning about its normals.
 ///
@@ -37,29 +81,12 @@ pub(super) fn finish(
     albedo: [f32; 3],
     smooth_deg: f64,
 ) -> (Mesh, usize, Option<String>) {
-    let mut warning = None;
-    let positions: Vec<[f32; 3]> = raw
-        .positions
-        .iter()
-        .map(|p| (linear * vec3(*p) + translate).as_vec3().to_array())
-        .collect();
-    let normal_matrix = linear.inverse().transpose();
-    let mut normals: Option<Vec<[f32; 3]>> = raw.normals.map(|ns| {
-        ns.iter()
-            .map(|n| (normal_matrix * vec3(*n)).normalize().as_vec3().to_array())
-            .collect()
-    });
-    if normals
-        .as_ref()
-        .is_some_and(|ns| ns.iter().flatten().any(|x| !x.is_finite()))
-    {
-        normals = None;
-        warning =
-            Some("zero or non-finite normals in the file; normals generated instead".to_string());
-    }
-    let uvs: Option<Vec<[f32; 2]>> = raw
-        .texcoords
-        .map(|t| t.iter().map(|c| c.map(|x| x as f32)).collect());
+    let Placed {
+        positions,
+        normals,
+        uvs,
+        warning,
+    } = placed(&raw, linear, translate);
     let flip = linear.determinant() < 0.0;
 
     let mut map: HashMap<[u32; 3], u32> = HashMap::new();
