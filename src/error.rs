@@ -21,6 +21,12 @@ pub enum Error {
     /// An image could not be written.
     #[error(transparent)]
     Output(#[from] crate::render::OutputError),
+    /// Regions could not be merged into a frame.
+    #[error(transparent)]
+    Merge(#[from] crate::render::merge::MergeError),
+    /// A farm job could not be described.
+    #[error(transparent)]
+    Farm(#[from] crate::farm::FarmError),
     /// A probe points file was refused.
     #[error(transparent)]
     Probe(#[from] crate::probe::ProbeError),

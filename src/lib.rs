@@ -63,6 +63,7 @@
 // public so that the tests, the benches and the binary can reach them, hidden from the
 // documentation because they are not a promise to a library user.
 pub mod error;
+pub mod farm;
 #[cfg(feature = "lab")]
 pub mod lab;
 pub mod light;

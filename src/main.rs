@@ -41,6 +41,16 @@ enum Command {
     /// The paper's comparison: the ray-oriented buffer against the light buffer, the 3D
     /// grid and their combination, on the same receivers (a table, or CSV with --csv).
     Stats(StatsArgs),
+    /// Assemble a frame from the regions of `render --crop` (any order), checking that they
+    /// tile it exactly; the bytes are those of the frame rendered whole.
+    Merge(MergeArgs),
+    /// The tiles of a scene's image in a grid, one crop X0,Y0,X1,Y1 a line (what a farm
+    /// gives `render --crop`).
+    Tiles(TilesArgs),
+    /// Write an OpenJD job template (jobtemplate-2023-09) that renders a sequence of scene
+    /// files in tiles (a frame x tile step of `render --crop`) and merges each frame (a
+    /// dependent step of `merge`).
+    FarmTemplate(FarmTemplateArgs),
     /// Run the stiff and extreme cases (docs/results.md, "Numerical stability") against their independent
     /// answers: a table on stdout, CSV in --out; exit 2 if a case fails.
     Stability(StabilityArgs),
@@ -280,8 +290,75 @@ struct RenderArgs {
     /// whose estimate passes the limit is refused before any work.
     #[arg(long)]
     max_memory: Option<f64>,
+    /// Render only the pixels of columns X0..X1 and rows Y0..Y1 (half-open, from the top
+    /// left), each byte-identical to the same pixel of the whole render; only they are
+    /// traced and shaded. The EXR's data window is the crop (the display window the full
+    /// frame); the PNG records it in a "penumbra:crop" text chunk. `penumbra merge`
+    /// assembles the crops of a frame.
+    #[arg(long, value_name = "X0,Y0,X1,Y1")]
+    crop: Option<render::Crop>,
     #[command(flatten)]
     run: RunArgs,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The frame: .exr (from EXR parts) or .png (from EXR or PNG parts), written through a
+    /// temporary file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// The parts: images written by `render --crop`, which must tile one frame exactly.
+    #[arg(required = true)]
+    parts: Vec<PathBuf>,
+}
+
+#[derive(Args)]
+struct TilesArgs {
+    /// The scene file (TOML).
+    scene: PathBuf,
+    /// The grid, COLSxROWS.
+    #[arg(long, default_value = "4x4")]
+    tiles: render::crop::Grid,
+    #[command(flatten)]
+    size: SizeArgs,
+}
+
+#[derive(Args)]
+#[command(after_help = "\
+Example: penumbra farm-template shot.0001.toml shot.0002.toml --tiles 4x4 -o job.yaml -- --spp 4
+then `openjd check job.yaml` and `openjd run job.yaml --step Merge --run-dependencies` (or \
+submit it to a farm). Arguments after -- go to every `penumbra render` task. The scenes are \
+read to learn their image size (one size for the whole sequence) and written into the \
+template as absolute paths, which must name the same files on the workers.")]
+struct FarmTemplateArgs {
+    /// The scene files of the sequence, one a frame, in order (a frame is named by its
+    /// file's stem: shot.0001.toml is frame shot.0001).
+    #[arg(required = true)]
+    scenes: Vec<PathBuf>,
+    /// Tiles per frame, COLSxROWS.
+    #[arg(long, default_value = "4x4")]
+    tiles: render::crop::Grid,
+    /// The job template to write (YAML).
+    #[arg(short, long, default_value = "job.yaml")]
+    output: PathBuf,
+    /// The folder of the tiles (default of the job parameter PartsDir).
+    #[arg(long, default_value = "parts")]
+    parts_dir: PathBuf,
+    /// The folder of the merged frames, STEM.png or STEM.exr (default of OutDir).
+    #[arg(long, default_value = "frames")]
+    out_dir: PathBuf,
+    /// The frames' format.
+    #[arg(long, value_parser = ["png", "exr"], default_value = "png")]
+    format: String,
+    /// The penumbra binary the workers run (default of the job parameter Penumbra;
+    /// default: this binary).
+    #[arg(long)]
+    penumbra: Option<PathBuf>,
+    #[command(flatten)]
+    size: SizeArgs,
+    /// More arguments of every `penumbra render` task, after --.
+    #[arg(last = true)]
+    render_args: Vec<String>,
 }
 
 #[derive(Args)]
@@ -421,6 +498,12 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         "--exposure {}: expected a finite number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}",
         a.exposure
     );
+    let (w, h) = (sc.camera.width, sc.camera.height);
+    let crop = a
+        .crop
+        .map(|c| c.check(w, h))
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--crop {e}"))?;
     let c = &a.shadow.clipper;
     let opts = SelectionOptions::for_camera(&sc, c.culling.cull(limits::DEFAULT_CULL), c.grid);
     let method = Method::of_settings(&sc.render, c.method, opts);
@@ -433,11 +516,12 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     };
     // One bar over the whole render: each stage sets its message and length.
     let stage_now = std::sync::Mutex::new(None);
-    let (frame, mut report) = render::render_within(
+    let (frame, mut report) = render::render_region(
         &sc,
         &method,
         sc.render.spp,
         &limits,
+        crop.unwrap_or(render::Crop::full(w, h)),
         &|stage, done, total| {
             if let Ok(mut cur) = stage_now.lock() {
                 if *cur != Some(stage) {
@@ -452,7 +536,12 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     )?;
     bar.finish_and_clear();
     let t = Instant::now();
-    frame.write(&a.output, a.exposure)?;
+    let placement = crop.map(|crop| render::Placement {
+        crop,
+        width: w,
+        height: h,
+    });
+    frame.write_placed(&a.output, a.exposure, placement)?;
     report.timings = Timings {
         load_s,
         write_s: t.elapsed().as_secs_f64(),
@@ -460,6 +549,86 @@ fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     };
     stdio::eprint(&report.summary());
     stdio::eprintln(&format!("  wrote {}", a.output.display()));
+    Ok(())
+}
+
+fn run_merge(a: MergeArgs) -> anyhow::Result<()> {
+    render::merge::merge_files(&a.parts, &a.output)?;
+    stdio::eprintln(&format!(
+        "merged {} parts into {}",
+        a.parts.len(),
+        a.output.display()
+    ));
+    Ok(())
+}
+
+fn run_tiles(a: TilesArgs) -> anyhow::Result<()> {
+    let o = Overrides {
+        width: a.size.width,
+        height: a.size.height,
+        ..Default::default()
+    };
+    let sc = load(&a.scene, o)?;
+    let (w, h) = (sc.camera.width, sc.camera.height);
+    let tiles = render::Crop::grid(w, h, a.tiles.cols, a.tiles.rows)
+        .map_err(|e| anyhow::anyhow!("--tiles {}: {e}", a.tiles))?;
+    let text: String = tiles.iter().map(|t| format!("{t}\n")).collect();
+    stdio::print(&text)?;
+    Ok(())
+}
+
+fn run_farm_template(a: FarmTemplateArgs) -> anyhow::Result<()> {
+    use penumbra::farm;
+    let absolute = |p: &std::path::Path| {
+        std::path::absolute(p).with_context(|| format!("{}: cannot make it absolute", p.display()))
+    };
+    let mut frames = Vec::with_capacity(a.scenes.len());
+    for path in &a.scenes {
+        let o = Overrides {
+            width: a.size.width,
+            height: a.size.height,
+            ..Default::default()
+        };
+        let sc = load(path, o)?;
+        frames.push(farm::FrameScene {
+            scene: absolute(path)?,
+            width: sc.camera.width,
+            height: sc.camera.height,
+        });
+    }
+    let penumbra = match &a.penumbra {
+        Some(p) => p.clone(),
+        None => {
+            std::env::current_exe().context("cannot find this binary's path: give --penumbra")?
+        }
+    };
+    let mut render_args = Vec::new();
+    if let Some(w) = a.size.width {
+        render_args.extend(["--width".to_string(), w.to_string()]);
+    }
+    if let Some(h) = a.size.height {
+        render_args.extend(["--height".to_string(), h.to_string()]);
+    }
+    render_args.extend(a.render_args.iter().cloned());
+    let opts = farm::JobOptions {
+        frames,
+        grid: a.tiles,
+        penumbra,
+        parts_dir: absolute(&a.parts_dir)?,
+        out_dir: absolute(&a.out_dir)?,
+        format: a.format.clone(),
+        render_args,
+    };
+    let text = farm::openjd_template(&opts)?;
+    penumbra::files::write_atomic(&a.output, text.as_bytes())
+        .with_context(|| format!("{}: cannot write the job template", a.output.display()))?;
+    stdio::eprintln(&format!(
+        "wrote {} ({} frames x {} tiles, then {} merges)",
+        a.output.display(),
+        opts.frames.len(),
+        a.tiles.cols * a.tiles.rows,
+        opts.frames.len()
+    ));
     Ok(())
 }
 
@@ -634,6 +803,9 @@ fn main() -> ExitCode {
             Err(e) => Err(e),
         },
         Command::Stability(a) => run_stability(a),
+        Command::Merge(a) => run_merge(a),
+        Command::Tiles(a) => run_tiles(a),
+        Command::FarmTemplate(a) => run_farm_template(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,8 @@
 //! pass at given points. They differ only in what they time and write.
 
 pub mod camera;
+pub mod crop;
+pub mod merge;
 pub mod output;
 pub mod primary;
 pub mod tiles;
@@ -27,6 +29,7 @@ use crate::embree::{self, EmbreeError};
 use crate::scene::Scene;
 use crate::shadows::{analytic, sampled, Method, PassOptions, ShadowResult};
 
+pub use crop::{Crop, CropError, Placement};
 pub use output::{Frame, OutputError};
 pub use pass::*;
 pub use prepare::*;
@@ -82,6 +85,9 @@ pub enum RenderError {
     /// The render would not fit in memory (estimated before allocating).
     #[error(transparent)]
     TooLarge(#[from] tiles::TooLarge),
+    /// The crop of [`render_region`] is empty or leaves the image.
+    #[error(transparent)]
+    Crop(#[from] CropError),
 }
 
 /// How a render bounds its memory.
@@ -138,15 +144,38 @@ pub fn render_within(
     limits: &Limits,
     progress: &(dyn Fn(Stage, u64, u64) + Sync),
 ) -> Result<(Frame, RenderReport), RenderError> {
+    let full = Crop::full(scene.camera.width, scene.camera.height);
+    render_region(scene, method, spp, limits, full, progress)
+}
+
+/// As [`render_within`], of the pixels of `crop` alone: the frame returned is the crop's
+/// (`crop.width()` x `crop.height()`), and its pixels are the same bit for bit as the
+/// same pixels of the full render, whatever the thread count and the tiling. Only the
+/// crop's pixels are traced (to the 16-sample packet boundaries of the full render's rows,
+/// at most 15 samples more a row, dropped before the shadow pass), and only their
+/// receivers gather occluders, build the shadow buffers and query them: a crop costs its
+/// share of the frame, plus one Embree scene and one buffer build per light of its own.
+/// Progress counts the crop's rows. Refused ([`RenderError::Crop`]) when the crop is empty
+/// or leaves the image.
+pub fn render_region(
+    scene: &Scene,
+    method: &Method,
+    spp: u32,
+    limits: &Limits,
+    crop: Crop,
+    progress: &(dyn Fn(Stage, u64, u64) + Sync),
+) -> Result<(Frame, RenderReport), RenderError> {
     let spp = spp.max(1);
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let crop = crop.check(w, h)?;
     check_range(scene)?;
-    tiles::check(scene, spp, limits.memory.clone())?;
+    tiles::check_region(scene, spp, crop.pixels(), limits.memory.clone())?;
     // The textures are decoded once the estimate that counts them is checked, before any
     // ray samples them (elsewhere, as in `probe`, on first use); one that cannot be is a
     // warning and its meshes' Kd.
     scene.decode_textures();
     let prepared = prepare_with(scene, matches!(method, Method::Sampled { .. }))?;
-    let (w, h) = (scene.camera.width, scene.camera.height);
+    let (cw, ch) = (crop.width(), crop.height());
     let max = limits
         .tile_samples
         .unwrap_or_else(|| tiles::tile_samples(scene.lights.len()));
@@ -154,25 +183,48 @@ pub fn render_within(
         embree_s: prepared.build_s,
         ..Default::default()
     };
-    let mut pixels = Vec::with_capacity(w as usize * h as usize);
+    let mut pixels = Vec::with_capacity(crop.pixels() as usize);
     let mut stats = crate::shadows::ShadowStats::default();
     let mut receiver_count = 0;
-    let rows = h as u64;
+    let rows = ch as u64;
     let done_rows = std::sync::atomic::AtomicU64::new(0);
     progress(Stage::Primary, 0, rows);
-    for tile in tiles::plan(w, h, spp, max) {
+    let spp_us = spp as usize;
+    for tile in tiles::plan(cw, ch, spp, max) {
         let t = Instant::now();
-        let (samples, lamps) = primary::trace_pixels(
+        // The tile's pieces of crop rows, in image coordinates, and the spans traced for
+        // them (out to the full render's packet boundaries).
+        let wanted = primary::spans(crop, tile);
+        let traced: Vec<_> = wanted.iter().map(|s| s.aligned(w, spp)).collect();
+        let (all, all_lamps) = primary::trace_spans(
             scene,
             &prepared.embree,
             &prepared.geom_mesh,
             spp,
-            tile,
-            &|n| {
-                let d = done_rows.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
-                progress(Stage::Primary, d, rows);
+            &traced,
+            &|i| {
+                if wanted[i].x1 == crop.x1 {
+                    let d = done_rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(Stage::Primary, d, rows);
+                }
             },
         );
+        // The wanted samples alone, in crop order (all of them when nothing was added).
+        let (samples, lamps) = if wanted == traced {
+            (all, all_lamps)
+        } else {
+            let n: usize = wanted.iter().map(|s| (s.x1 - s.x0) as usize * spp_us).sum();
+            let (mut samples, mut lamps) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let mut at = 0;
+            for (s, a) in wanted.iter().zip(&traced) {
+                let from = at + (s.x0 - a.x0) as usize * spp_us;
+                let to = from + (s.x1 - s.x0) as usize * spp_us;
+                samples.extend_from_slice(&all[from..to]);
+                lamps.extend_from_slice(&all_lamps[from..to]);
+                at += (a.x1 - a.x0) as usize * spp_us;
+            }
+            (samples, lamps)
+        };
         let g = GBuffer {
             width: w,
             height: h,
@@ -202,14 +254,14 @@ pub fn render_within(
     let report = RenderReport {
         timings,
         receivers: receiver_count,
-        pixels: (w * h) as usize,
+        pixels: crop.pixels() as usize,
         threads: rayon::current_num_threads(),
         method: method.clone(),
         shadows: stats,
     };
     let frame = Frame {
-        width: w,
-        height: h,
+        width: cw,
+        height: ch,
         pixels,
     };
     Ok((frame, report))

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::crop::Placement;
 use crate::files::AtomicFile;
 
 /// A linear-RGB image.
@@ -201,97 +202,204 @@ impl Frame {
     /// existing file at `path` is replaced with its mode kept, unless it is read-only
     /// ([`OutputError::ReadOnly`]).
     pub fn write(&self, path: &Path, exposure: f64) -> Result<(), OutputError> {
+        self.write_placed(path, exposure, None)
+    }
+
+    /// [`Frame::write`], of a region of a larger frame where `placement` says so (the
+    /// frame is then `placement.crop`'s pixels): an EXR's data window is the crop and its
+    /// display window the full frame; a PNG holds a `penumbra:crop` text chunk
+    /// ([`Placement::png_text`]). [`super::merge`] reads both back. The pixels are encoded
+    /// as [`Frame::write`] encodes them.
+    pub fn write_placed(
+        &self,
+        path: &Path,
+        exposure: f64,
+        placement: Option<Placement>,
+    ) -> Result<(), OutputError> {
         let fmt = format_of(path)?;
-        let dir = folder_of(path);
         let k = 2f64.powf(exposure) as f32;
         let bad = |p: &[f32; 3]| p.iter().any(|&c| !(c * k).is_finite());
         if let Some(first) = self.pixels.iter().position(bad) {
             let w = self.width.max(1) as usize;
+            let (x0, y0) = placement.map_or((0, 0), |p| (p.crop.x0, p.crop.y0));
             return Err(OutputError::NonFinite {
                 path: path.to_path_buf(),
                 count: self.pixels.iter().filter(|p| bad(p)).count(),
-                x: (first % w) as u32,
-                y: (first / w) as u32,
+                x: x0 + (first % w) as u32,
+                y: y0 + (first / w) as u32,
             });
         }
-        let io = |error| OutputError::Io {
+        let (w, h) = (self.width, self.height);
+        match (fmt, placement) {
+            (image::ImageFormat::Png, None) => {
+                write_with(path, |out| png_full(out, w, h, self.to_srgb8(exposure)))
+            }
+            (image::ImageFormat::Png, Some(p)) => {
+                write_with(path, |out| png_placed(out, &p, self.to_srgb8(exposure)))
+            }
+            (_, None) => write_with(path, |out| {
+                let data: Vec<f32> = self.pixels.iter().flat_map(|p| p.map(|c| c * k)).collect();
+                exr_full(out, w, h, data)
+            }),
+            (_, Some(p)) => write_with(path, |out| {
+                exr_placed(out, &p, &|i| self.pixels[i].map(|c| c * k))
+            }),
+        }
+    }
+}
+
+/// Writes 8-bit sRGB bytes (RGB, row-major, `width` x `height`) to `path` as a PNG,
+/// encoded exactly as [`Frame::write`] encodes a frame's (so that an image assembled from
+/// its parts has the bytes of the one rendered whole), through a temporary file.
+pub fn write_srgb8(
+    path: &Path,
+    width: u32,
+    height: u32,
+    bytes: Vec<u8>,
+) -> Result<(), OutputError> {
+    match format_of(path)? {
+        image::ImageFormat::Png => write_with(path, |out| png_full(out, width, height, bytes)),
+        _ => Err(OutputError::Format(path.to_path_buf())),
+    }
+}
+
+/// The writer the encoders write into: buffered, keeping its first I/O error.
+type Out<'f> = Recording<std::io::BufWriter<&'f mut std::fs::File>>;
+
+/// A PNG of the whole frame, as `image` encodes it.
+fn png_full(out: &mut Out, w: u32, h: u32, bytes: Vec<u8>) -> Result<(), image::ImageError> {
+    match image::RgbImage::from_raw(w, h, bytes) {
+        Some(b) => b.write_to(out, image::ImageFormat::Png),
+        None => Err(dimension_mismatch()),
+    }
+}
+
+/// A linear EXR of the whole frame, as `image` encodes it.
+fn exr_full(out: &mut Out, w: u32, h: u32, data: Vec<f32>) -> Result<(), image::ImageError> {
+    match image::Rgb32FImage::from_raw(w, h, data) {
+        Some(b) => b.write_to(out, image::ImageFormat::OpenExr),
+        None => Err(dimension_mismatch()),
+    }
+}
+
+fn dimension_mismatch() -> image::ImageError {
+    image::ImageError::Parameter(image::error::ParameterError::from_kind(
+        image::error::ParameterErrorKind::DimensionMismatch,
+    ))
+}
+
+fn encoding_error(
+    fmt: image::ImageFormat,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> image::ImageError {
+    image::ImageError::Encoding(image::error::EncodingError::new(
+        image::error::ImageFormatHint::Exact(fmt),
+        e,
+    ))
+}
+
+/// A region's PNG: 8-bit sRGB RGB with the [`crate::render::crop::PNG_KEYWORD`] text chunk.
+fn png_placed(out: &mut Out, p: &Placement, bytes: Vec<u8>) -> Result<(), image::ImageError> {
+    let err = |e| encoding_error(image::ImageFormat::Png, e);
+    let mut enc = png::Encoder::new(&mut *out, p.crop.width(), p.crop.height());
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.add_text_chunk(super::crop::PNG_KEYWORD.to_string(), p.png_text())
+        .map_err(err)?;
+    let mut w = enc.write_header().map_err(err)?;
+    w.write_image_data(&bytes).map_err(err)?;
+    w.finish().map_err(err)
+}
+
+/// A region's linear EXR: R, G, B in f32, its data window the crop, its display window the
+/// full frame. `pixel(i)` is the crop's pixel i (row-major).
+fn exr_placed(
+    out: &mut Out,
+    p: &Placement,
+    pixel: &(dyn Fn(usize) -> [f32; 3] + Sync),
+) -> Result<(), image::ImageError> {
+    use exr::prelude::*;
+    let (cw, ch) = (p.crop.width() as usize, p.crop.height() as usize);
+    let attributes = LayerAttributes {
+        layer_position: Vec2(p.crop.x0 as i32, p.crop.y0 as i32),
+        ..LayerAttributes::default()
+    };
+    let channels = SpecificChannels::rgb(|at: Vec2<usize>| {
+        let [r, g, b] = pixel(at.y() * cw + at.x());
+        (r, g, b)
+    });
+    let layer = Layer::new((cw, ch), attributes, Encoding::default(), channels);
+    let display = IntegerBounds::new((0, 0), (p.width as usize, p.height as usize));
+    Image::new(ImageAttributes::new(display), layer)
+        .write()
+        .to_buffered(out)
+        .map_err(|e| encoding_error(image::ImageFormat::OpenExr, e))
+}
+
+/// Writes a file at `path` whole or not at all: the folder and the target are checked, the
+/// encoder writes into a temporary file beside it (buffered; a failed write is reported
+/// as the I/O error itself, whatever the encoder made of it), and the temporary file is
+/// renamed over `path`.
+fn write_with(
+    path: &Path,
+    encode: impl FnOnce(&mut Out) -> Result<(), image::ImageError>,
+) -> Result<(), OutputError> {
+    let dir = folder_of(path);
+    let io = |error| OutputError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    if !dir.is_dir() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("folder {} does not exist", dir.display()),
+        )));
+    }
+    crate::files::check_replaceable(path).map_err(|error| OutputError::ReadOnly {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let mut tmp = AtomicFile::create(path).map_err(io)?;
+    let result = encode_into(tmp.file(), encode);
+    if let Err(e) = result {
+        // Dropped, the temporary file is removed.
+        drop(tmp);
+        let write = |error| OutputError::Write {
             path: path.to_path_buf(),
             error,
         };
-        if !dir.is_dir() {
-            return Err(io(std::io::Error::new(
-                std::io::ErrorKind::NotFound,
-                format!("folder {} does not exist", dir.display()),
-            )));
-        }
-        crate::files::check_replaceable(path).map_err(|error| OutputError::ReadOnly {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        let mut tmp = AtomicFile::create(path).map_err(io)?;
-        let result = self.encode(tmp.file(), fmt, exposure);
-        if let Err(e) = result {
-            // Dropped, the temporary file is removed.
-            drop(tmp);
-            let write = |error| OutputError::Write {
+        return Err(match e {
+            image::ImageError::IoError(error) => write(error),
+            error => OutputError::Encode {
                 path: path.to_path_buf(),
                 error,
-            };
-            return Err(match e {
-                image::ImageError::IoError(error) => write(error),
-                error => OutputError::Encode {
-                    path: path.to_path_buf(),
-                    error,
-                },
-            });
-        }
-        tmp.commit().map_err(io)
+            },
+        });
     }
+    tmp.commit().map_err(io)
+}
 
-    /// Encodes the frame as `fmt` into `file` (buffered; the buffer's tail is flushed here).
-    /// A failed write is reported as the I/O error itself, whatever the encoder made of it.
-    fn encode(
-        &self,
-        file: &mut std::fs::File,
-        fmt: image::ImageFormat,
-        exposure: f64,
-    ) -> Result<(), image::ImageError> {
-        let k = 2f64.powf(exposure) as f32;
-        let mut out = Recording {
-            inner: std::io::BufWriter::new(file),
-            failed: None,
-        };
-        let encoded = match fmt {
-            image::ImageFormat::Png => {
-                let buf =
-                    image::RgbImage::from_raw(self.width, self.height, self.to_srgb8(exposure));
-                buf.map(|b| b.write_to(&mut out, fmt))
-            }
-            _ => {
-                let data: Vec<f32> = self.pixels.iter().flat_map(|p| p.map(|c| c * k)).collect();
-                let buf = image::Rgb32FImage::from_raw(self.width, self.height, data);
-                buf.map(|b| b.write_to(&mut out, fmt))
-            }
-        };
-        let encoded = match encoded {
-            Some(r) => r,
-            None => Err(image::ImageError::Parameter(
-                image::error::ParameterError::from_kind(
-                    image::error::ParameterErrorKind::DimensionMismatch,
-                ),
-            )),
-        };
-        let Recording { inner, failed } = out;
-        match (encoded, failed) {
-            // A failed write is reported as itself, whatever the encoder made of it.
-            (_, Some(e)) => Err(image::ImageError::IoError(e)),
-            (Err(e), None) => Err(e),
-            // The buffer's tail is written here, where its error (EFBIG, ENOSPC) is seen; a
-            // BufWriter dropped unflushed would lose it.
-            (Ok(()), None) => inner
-                .into_inner()
-                .map(drop)
-                .map_err(|e| image::ImageError::IoError(e.into_error())),
-        }
+/// Runs `encode` into `file` (buffered; the buffer's tail is flushed here). A failed write
+/// is reported as the I/O error itself, whatever the encoder made of it.
+fn encode_into(
+    file: &mut std::fs::File,
+    encode: impl FnOnce(&mut Out) -> Result<(), image::ImageError>,
+) -> Result<(), image::ImageError> {
+    let mut out = Recording {
+        inner: std::io::BufWriter::new(file),
+        failed: None,
+    };
+    let encoded = encode(&mut out);
+    let Recording { inner, failed } = out;
+    match (encoded, failed) {
+        // A failed write is reported as itself, whatever the encoder made of it.
+        (_, Some(e)) => Err(image::ImageError::IoError(e)),
+        (Err(e), None) => Err(e),
+        // The buffer's tail is written here, where its error (EFBIG, ENOSPC) is seen; a
+        // BufWriter dropped unflushed would lose it.
+        (Ok(()), None) => inner
+            .into_inner()
+            .map(drop)
+            .map_err(|e| image::ImageError::IoError(e.into_error())),
     }
 }

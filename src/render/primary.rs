@@ -292,137 +292,226 @@ pub fn trace_pixels(
     pixels: std::ops::Range<usize>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Vec<Option<Surface>>, Vec<u32>) {
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    assert!(
+        pixels.end <= w * h && pixels.start <= pixels.end,
+        "pixels beyond the image"
+    );
+    let spans = spans(super::crop::Crop::full(w as u32, h as u32), pixels);
+    let w = w as u32;
+    trace_spans(scene, embree, geom_mesh, spp, &spans, &|i| {
+        if spans[i].x1 == w {
+            progress(1)
+        }
+    })
+}
+
+/// The pieces of image rows that the pixels `tile` of a crop's
+/// `crop.width()` x `crop.height()` pixels cover (crop pixel indices, row-major, such as a
+/// tile of [`super::tiles::plan`]), in image coordinates and in order.
+pub fn spans(crop: super::crop::Crop, tile: std::ops::Range<usize>) -> Vec<Span> {
+    let cw = crop.width().max(1) as usize;
+    let mut v = Vec::new();
+    let mut at = tile.start;
+    while at < tile.end {
+        let (r, x) = (at / cw, at % cw);
+        let n = (cw - x).min(tile.end - at);
+        v.push(Span {
+            y: crop.y0 + r as u32,
+            x0: crop.x0 + x as u32,
+            x1: crop.x0 + (x + n) as u32,
+        });
+        at += n;
+    }
+    v
+}
+
+/// A piece of one image row: row `y`, pixels `x0..x1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Span {
+    /// The row.
+    pub y: u32,
+    /// The first pixel.
+    pub x0: u32,
+    /// One past the last pixel.
+    pub x1: u32,
+}
+
+impl Span {
+    /// The smallest span holding `self` whose ends are on the 16-sample packet boundaries
+    /// of a full trace at `spp` (its start a multiple of 16 samples within the row, its end
+    /// one too or the row's end, for a row of `width` pixels): traced, its rays meet Embree
+    /// in the very packets of the full render.
+    pub fn aligned(self, width: u32, spp: u32) -> Span {
+        let spp = spp.max(1) as u64;
+        // Pixels a packet boundary recurs every: 16 samples are g pixels' worth.
+        let g = 16 / gcd(spp, 16);
+        let x0 = self.x0 as u64 / g * g;
+        let x1 = (self.x1 as u64).div_ceil(g) * g;
+        Span {
+            y: self.y,
+            x0: x0 as u32,
+            x1: x1.min(width as u64) as u32,
+        }
+    }
+}
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The samples of `spans`, one after another: `[(offset of the span) + (x - x0) * spp + k]`
+/// for pixel x of a span, as [`trace`] would give them. Each span must start at a pixel
+/// whose first sample is a multiple of 16 within its row, and end at its row's end or at a
+/// multiple of 16 samples ([`Span::aligned`]), so that every ray meets Embree in the same
+/// 16-wide packet as in a full trace and the result is the same bit for bit.
+/// `progress(i)` once span `spans[i]` is traced.
+///
+/// # Panics
+/// If a span breaks that rule or leaves the image.
+pub fn trace_spans(
+    scene: &Scene,
+    embree: &EmbreeScene,
+    geom_mesh: &[usize],
+    spp: u32,
+    spans: &[Span],
+    progress: &(dyn Fn(usize) + Sync),
+) -> (Vec<Option<Surface>>, Vec<u32>) {
     let cam = PinholeCamera::new(&scene.camera);
     let (w, h) = (scene.camera.width, scene.camera.height);
     let spp = spp.max(1);
     let row_len = (w * spp) as usize;
-    let (first, end) = (pixels.start * spp as usize, pixels.end * spp as usize);
-    assert!(
-        end <= row_len * h as usize && first <= end,
-        "pixels beyond the image"
-    );
-    assert!(
-        (first % row_len).is_multiple_of(16)
-            && (end.is_multiple_of(row_len) || (end % row_len).is_multiple_of(16)),
-        "a tile must start and end on a packet boundary"
-    );
-    let mut samples = vec![None; end - first];
-    let mut lamps = vec![0u32; end - first];
-    // The pieces of rows in the range: (row, first sample within the row, its samples, its
-    // lamp entries).
+    let mut total = 0;
+    for s in spans {
+        assert!(
+            s.y < h && s.x0 <= s.x1 && s.x1 <= w,
+            "pixels beyond the image"
+        );
+        let (a, e) = ((s.x0 * spp) as usize, (s.x1 * spp) as usize);
+        assert!(
+            a.is_multiple_of(16) && (e == row_len || e.is_multiple_of(16)),
+            "a tile must start and end on a packet boundary"
+        );
+        total += e - a;
+    }
+    let mut samples = vec![None; total];
+    let mut lamps = vec![0u32; total];
+    // The pieces of rows: (span index, row, first sample within the row, its samples, its lamp
+    // entries).
     let mut pieces = Vec::new();
     let mut rest = samples.as_mut_slice();
     let mut rest_l = lamps.as_mut_slice();
-    let mut at = first;
-    while !rest.is_empty() {
-        let (y, a) = (at / row_len, at % row_len);
-        let n = (row_len - a).min(rest.len());
+    for (i, s) in spans.iter().enumerate() {
+        let n = ((s.x1 - s.x0) * spp) as usize;
         let (piece, tail) = rest.split_at_mut(n);
         let (piece_l, tail_l) = rest_l.split_at_mut(n);
-        pieces.push((y, a, piece, piece_l));
+        pieces.push((i, s.y as usize, (s.x0 * spp) as usize, piece, piece_l));
         rest = tail;
         rest_l = tail_l;
-        at += n;
     }
     let origin = scene.origin;
     let eye_d = cam.eye() - origin;
     let size = scene_size(scene);
     let eye = eye_d.as_vec3().to_array();
-    pieces.into_par_iter().for_each(|(y, a, row, lamp_row)| {
-        let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
-        let mut dirs = [DVec3::ZERO; 16];
-        let row_end = a + row.len();
-        for base in (a..row_end).step_by(16) {
-            let count = (row_end - base).min(16);
-            for j in 0..count {
-                let i = base + j;
-                let (px, k) = ((i / spp as usize) as u32, (i % spp as usize) as u32);
-                let pixel = y as u64 * w as u64 + px as u64;
-                let (jx, jy) = subpixel(spp, k, pixel);
-                let d = cam.direction(px as f64 + jx, y as f64 + jy);
-                dirs[j] = d;
-                rays[j] = Ray::new(eye, d.as_vec3().to_array(), 0.0, f32::INFINITY);
+    pieces
+        .into_par_iter()
+        .for_each(|(span, y, a, row, lamp_row)| {
+            let mut rays = [Ray::new(eye, [0.0, 0.0, 1.0], 0.0, f32::INFINITY); 16];
+            let mut dirs = [DVec3::ZERO; 16];
+            let row_end = a + row.len();
+            for base in (a..row_end).step_by(16) {
+                let count = (row_end - base).min(16);
+                for j in 0..count {
+                    let i = base + j;
+                    let (px, k) = ((i / spp as usize) as u32, (i % spp as usize) as u32);
+                    let pixel = y as u64 * w as u64 + px as u64;
+                    let (jx, jy) = subpixel(spp, k, pixel);
+                    let d = cam.direction(px as f64 + jx, y as f64 + jy);
+                    dirs[j] = d;
+                    rays[j] = Ray::new(eye, d.as_vec3().to_array(), 0.0, f32::INFINITY);
+                }
+                let hits = embree.intersect16(&rays[..count]);
+                for j in 0..count {
+                    let Some(hit) = hits[j] else { continue };
+                    let gm = geom_mesh[hit.geom_id as usize];
+                    if gm >= scene.meshes.len() {
+                        // A lamp: emitted radiance only, no receiver.
+                        lamp_row[base + j - a] = (gm - scene.meshes.len() + 1) as u32;
+                        continue;
+                    }
+                    let mesh: &Mesh = &scene.meshes[gm];
+                    let tri = hit.prim_id as usize;
+                    let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
+                    // The hit point from the triangle's own vertices, in f64: it lies on the
+                    // triangle to rounding, which eye + t dir in f32 would not. Of Embree's hit
+                    // only the triangle is used: its t, u and v bits depend on the ISA Embree
+                    // picks at run time (rcp approximations, FMA), and everything below is a
+                    // function of the triangle and the ray alone, so the image is the same on
+                    // every host. Embree's barycentrics stand in only where the ray runs in the
+                    // triangle's plane.
+                    let (rel, (u, v)) = match plane_hit(eye_d, dirs[j], [v0, v1, v2]) {
+                        Some(p) => {
+                            let p = inset(p, [v0, v1, v2], in_plane_error(p, size));
+                            (p, barycentric(p, [v0, v1, v2]))
+                        }
+                        None => {
+                            let (u, v) = (hit.u as f64, hit.v as f64);
+                            let p = v0 + u * (v1 - v0) + v * (v2 - v0);
+                            (inset(p, [v0, v1, v2], in_plane_error(p, size)), (u, v))
+                        }
+                    };
+                    let point = origin + rel;
+                    let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+                    if ng == DVec3::ZERO {
+                        continue;
+                    }
+                    if ng.dot(dirs[j]) > 0.0 {
+                        ng = -ng;
+                    }
+                    let mut n = ng;
+                    // Per-corner normals, interpolated with Embree's hit barycentrics; the
+                    // geometric normal alone decides the receiver's side (the offset).
+                    if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
+                        let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
+                        let ns = ns.normalize_or_zero();
+                        // Interpolated normals are oriented like the geometry; follow the flip,
+                        // and fall back to the geometric normal where they disagree with it.
+                        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+                        if ns != DVec3::ZERO {
+                            n = ns;
+                        }
+                    }
+                    let i = base + j;
+                    let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
+                    let d = hit_offset(mag, rel, origin, ng, size);
+                    let x = origin + snap_f32(rel + lift(rel, ng, dirs[j], d));
+                    let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
+                        Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
+                    } else {
+                        Gloss::NONE
+                    };
+                    row[i - a] = Some(Surface {
+                        receiver: Receiver {
+                            x,
+                            n,
+                            key: (y as u64 * w as u64) * spp as u64 + i as u64,
+                            gloss,
+                            geom: hit.geom_id,
+                            prim: hit.prim_id,
+                        },
+                        point,
+                        ng,
+                        albedo: mesh.albedo_at(tri, u, v),
+                        specular: mesh.specular,
+                    });
+                }
             }
-            let hits = embree.intersect16(&rays[..count]);
-            for j in 0..count {
-                let Some(hit) = hits[j] else { continue };
-                let gm = geom_mesh[hit.geom_id as usize];
-                if gm >= scene.meshes.len() {
-                    // A lamp: emitted radiance only, no receiver.
-                    lamp_row[base + j - a] = (gm - scene.meshes.len() + 1) as u32;
-                    continue;
-                }
-                let mesh: &Mesh = &scene.meshes[gm];
-                let tri = hit.prim_id as usize;
-                let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
-                // The hit point from the triangle's own vertices, in f64: it lies on the
-                // triangle to rounding, which eye + t dir in f32 would not. Of Embree's hit
-                // only the triangle is used: its t, u and v bits depend on the ISA Embree
-                // picks at run time (rcp approximations, FMA), and everything below is a
-                // function of the triangle and the ray alone, so the image is the same on
-                // every host. Embree's barycentrics stand in only where the ray runs in the
-                // triangle's plane.
-                let (rel, (u, v)) = match plane_hit(eye_d, dirs[j], [v0, v1, v2]) {
-                    Some(p) => {
-                        let p = inset(p, [v0, v1, v2], in_plane_error(p, size));
-                        (p, barycentric(p, [v0, v1, v2]))
-                    }
-                    None => {
-                        let (u, v) = (hit.u as f64, hit.v as f64);
-                        let p = v0 + u * (v1 - v0) + v * (v2 - v0);
-                        (inset(p, [v0, v1, v2], in_plane_error(p, size)), (u, v))
-                    }
-                };
-                let point = origin + rel;
-                let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
-                if ng == DVec3::ZERO {
-                    continue;
-                }
-                if ng.dot(dirs[j]) > 0.0 {
-                    ng = -ng;
-                }
-                let mut n = ng;
-                // Per-corner normals, interpolated with Embree's hit barycentrics; the
-                // geometric normal alone decides the receiver's side (the offset).
-                if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
-                    let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
-                    let ns = ns.normalize_or_zero();
-                    // Interpolated normals are oriented like the geometry; follow the flip,
-                    // and fall back to the geometric normal where they disagree with it.
-                    let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-                    if ns != DVec3::ZERO {
-                        n = ns;
-                    }
-                }
-                let i = base + j;
-                let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
-                let d = hit_offset(mag, rel, origin, ng, size);
-                let x = origin + snap_f32(rel + lift(rel, ng, dirs[j], d));
-                let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
-                    Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
-                } else {
-                    Gloss::NONE
-                };
-                row[i - a] = Some(Surface {
-                    receiver: Receiver {
-                        x,
-                        n,
-                        key: (y as u64 * w as u64) * spp as u64 + i as u64,
-                        gloss,
-                        geom: hit.geom_id,
-                        prim: hit.prim_id,
-                    },
-                    point,
-                    ng,
-                    albedo: mesh.albedo_at(tri, u, v),
-                    specular: mesh.specular,
-                });
-            }
-        }
-        if row_end == row_len {
-            progress(1);
-        }
-    });
+            progress(span);
+        });
     (samples, lamps)
 }
 

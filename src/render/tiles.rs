@@ -114,7 +114,11 @@ impl Estimate {
 /// depend on the occluders, are not counted).
 pub fn estimate(scene: &Scene, spp: u32) -> Estimate {
     let (w, h) = (scene.camera.width as u64, scene.camera.height as u64);
-    let px = w * h;
+    estimate_region(scene, spp, w * h)
+}
+
+/// [`estimate`] of a render of `px` pixels of the scene's frame (a crop's).
+pub fn estimate_region(scene: &Scene, spp: u32, px: u64) -> Estimate {
     let samples = (px * spp.max(1) as u64).min(tile_samples(scene.lights.len()));
     let triangles: u64 = scene.meshes.iter().map(|m| m.indices.len() as u64).sum();
     let textures = scene.textures();
@@ -178,7 +182,18 @@ pub use crate::machine::available_memory;
 /// Checks the estimate of a render against `limit` (bytes and its source), or against the
 /// memory available when `limit` is None.
 pub fn check(scene: &Scene, spp: u32, limit: Option<(u64, String)>) -> Result<Estimate, TooLarge> {
-    let estimate = estimate(scene, spp);
+    let (w, h) = (scene.camera.width as u64, scene.camera.height as u64);
+    check_region(scene, spp, w * h, limit)
+}
+
+/// [`check`] of a render of `px` pixels of the scene's frame (a crop's).
+pub fn check_region(
+    scene: &Scene,
+    spp: u32,
+    px: u64,
+    limit: Option<(u64, String)>,
+) -> Result<Estimate, TooLarge> {
+    let estimate = estimate_region(scene, spp, px);
     if let Some((limit, limit_source)) = limit.or_else(available_memory) {
         if estimate.total() > limit {
             return Err(TooLarge {

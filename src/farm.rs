@@ -1,0 +1,393 @@
+//! Frames and tiles on a render farm: an [Open Job Description](https://github.com/OpenJobDescription/openjd-specifications)
+//! job template (`penumbra farm-template`) that renders a sequence of scene files, each frame
+//! split into a grid of tiles, and merges each frame's tiles.
+//!
+//! A sequence is a list of scene files, one a frame (`shot.0001.toml`, `shot.0002.toml`,
+//! ...), all of one image size; a frame is named by its file's stem (`shot.0001`), and its
+//! image is `OUT_DIR/STEM.png` (or `.exr`). The job has two steps:
+//!
+//! - `Render`, whose parameter space is frame x tile: the task parameters `Frame` (the
+//!   stem) and `Scene` (the file), associated, times `Tile` (its number, row by row from the
+//!   top left) and `Crop` (its rectangle, [`Crop::grid`]), associated. Each task runs
+//!   `penumbra render SCENE --crop X0,Y0,X1,Y1 -o PARTS_DIR/STEM.tileN.exr`: linear EXR
+//!   parts, whatever the final format.
+//! - `Merge`, which depends on `Render`: one task a frame, `penumbra merge -o
+//!   OUT_DIR/STEM.EXT PARTS_DIR/STEM.tile0.exr ...`, which gives the bytes of the frame
+//!   rendered on one machine ([`crate::render::merge`]).
+//!
+//! The job parameters `Penumbra` (the binary; default: the one that wrote the template),
+//! `PartsDir` and `OutDir` (default: as given, made absolute) can be changed at submission
+//! (`openjd run job.yaml -p OutDir=/shared/frames`); a job environment creates both folders
+//! (`mkdir -p`) when a worker's session starts. The scene paths are written absolute: they
+//! must name the same files on the workers (shared storage, or the farm's path mapping).
+
+use std::path::{Path, PathBuf};
+
+use crate::render::crop::{Crop, CropError, Grid};
+
+/// OpenJD's template version this writes.
+pub const SPECIFICATION: &str = "jobtemplate-2023-09";
+
+/// One frame of a sequence: its scene file and its image size.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameScene {
+    /// The scene file (absolute, as the workers will see it).
+    pub scene: PathBuf,
+    /// The image's width, after any override.
+    pub width: u32,
+    /// The image's height.
+    pub height: u32,
+}
+
+/// What a job renders and where it writes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct JobOptions {
+    /// The frames, in order.
+    pub frames: Vec<FrameScene>,
+    /// Tiles per frame.
+    pub grid: Grid,
+    /// The `penumbra` binary the workers run (the default of the `Penumbra` parameter).
+    pub penumbra: PathBuf,
+    /// Where the tiles go (the default of `PartsDir`).
+    pub parts_dir: PathBuf,
+    /// Where the frames go (the default of `OutDir`).
+    pub out_dir: PathBuf,
+    /// The frames' format: `png` or `exr`.
+    pub format: String,
+    /// More arguments of every `penumbra render` task (`--shadows sampled`, `--spp 4`, ...),
+    /// after the scene, the crop and the output.
+    pub render_args: Vec<String>,
+}
+
+/// Why a job template could not be written; each names the scene or value at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum FarmError {
+    /// No scene was given.
+    #[error("no scenes: expected the scene files of the sequence, one a frame")]
+    NoScenes,
+    /// Two scenes have one stem, so their images would have one name.
+    #[error(
+        "{}: its frame name {stem:?} is also that of {}: expected scene files with \
+         different names (the frame's images are named after them)",
+        .path.display(), .other.display()
+    )]
+    SameName {
+        /// The scene.
+        path: PathBuf,
+        /// Its stem.
+        stem: String,
+        /// The earlier scene of that stem.
+        other: PathBuf,
+    },
+    /// A scene's image size differs from the first's: the tiles would differ.
+    #[error(
+        "{}: a {}x{} image: expected {}x{}, the size of {} (one tile grid serves the whole \
+         sequence; give --width and --height to render them all at one size)",
+        .path.display(), .size.0, .size.1, .expected.0, .expected.1, .first.display()
+    )]
+    Size {
+        /// The scene.
+        path: PathBuf,
+        /// Its size.
+        size: (u32, u32),
+        /// The first scene's.
+        expected: (u32, u32),
+        /// The first scene.
+        first: PathBuf,
+    },
+    /// A path that is not UTF-8 cannot be written into the template.
+    #[error("{}: expected a path in UTF-8 (the job template is text)", .0.display())]
+    NotUtf8(PathBuf),
+    /// An unknown output format.
+    #[error("--format {0:?}: expected png or exr")]
+    Format(String),
+    /// The tile grid does not fit the image.
+    #[error("--tiles: {0}")]
+    Grid(#[from] CropError),
+}
+
+/// The name of the frame of `scene`: its file's stem (`shot.0001` for `shot.0001.toml`).
+pub fn frame_name(scene: &Path) -> Result<String, FarmError> {
+    let stem = scene
+        .file_stem()
+        .ok_or_else(|| FarmError::NotUtf8(scene.to_path_buf()))?;
+    stem.to_str()
+        .map(str::to_string)
+        .ok_or_else(|| FarmError::NotUtf8(scene.to_path_buf()))
+}
+
+/// The frames' names ([`frame_name`]), refused where two are the same.
+pub fn frame_names(frames: &[FrameScene]) -> Result<Vec<String>, FarmError> {
+    let mut names: Vec<String> = Vec::with_capacity(frames.len());
+    for f in frames {
+        let n = frame_name(&f.scene)?;
+        if let Some(j) = names.iter().position(|m| *m == n) {
+            return Err(FarmError::SameName {
+                path: f.scene.clone(),
+                stem: n,
+                other: frames[j].scene.clone(),
+            });
+        }
+        names.push(n);
+    }
+    Ok(names)
+}
+
+/// The tiles of every frame of `frames` (one size, refused otherwise) in a `grid`.
+pub fn tiles(frames: &[FrameScene], grid: Grid) -> Result<Vec<Crop>, FarmError> {
+    let first = frames.first().ok_or(FarmError::NoScenes)?;
+    for f in frames {
+        if (f.width, f.height) != (first.width, first.height) {
+            return Err(FarmError::Size {
+                path: f.scene.clone(),
+                size: (f.width, f.height),
+                expected: (first.width, first.height),
+                first: first.scene.clone(),
+            });
+        }
+    }
+    Ok(Crop::grid(first.width, first.height, grid.cols, grid.rows)?)
+}
+
+/// A YAML double-quoted scalar (JSON's string syntax, which YAML reads the same).
+fn q(s: &str) -> String {
+    let mut o = String::with_capacity(s.len() + 2);
+    o.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            '\n' => o.push_str("\\n"),
+            '\t' => o.push_str("\\t"),
+            c if (c as u32) < 0x20 || c == '\u{7f}' => o.push_str(&format!("\\u{:04x}", c as u32)),
+            c => o.push(c),
+        }
+    }
+    o.push('"');
+    o
+}
+
+fn utf8(p: &Path) -> Result<&str, FarmError> {
+    p.to_str()
+        .ok_or_else(|| FarmError::NotUtf8(p.to_path_buf()))
+}
+
+/// A YAML flow list of quoted strings.
+fn list<S: AsRef<str>>(v: &[S]) -> String {
+    let items: Vec<String> = v.iter().map(|s| q(s.as_ref())).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The name of tile `k`'s part of frame `frame` in the parts folder.
+pub fn part_name(frame: &str, k: usize) -> String {
+    format!("{frame}.tile{k}.exr")
+}
+
+/// The OpenJD job template (YAML, [`SPECIFICATION`]) of `opts`: the two steps of the
+/// module's description.
+pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
+    if !matches!(opts.format.as_str(), "png" | "exr") {
+        return Err(FarmError::Format(opts.format.clone()));
+    }
+    let names = frame_names(&opts.frames)?;
+    let crops = tiles(&opts.frames, opts.grid)?;
+    let scenes = opts
+        .frames
+        .iter()
+        .map(|f| utf8(&f.scene).map(str::to_string))
+        .collect::<Result<Vec<_>, _>>()?;
+    let crop_text: Vec<String> = crops.iter().map(Crop::to_string).collect();
+    let tile_numbers: Vec<String> = (0..crops.len()).map(|k| k.to_string()).collect();
+    let (w, h) = (opts.frames[0].width, opts.frames[0].height);
+    let mut render_args = vec![
+        "render".to_string(),
+        "{{Task.Param.Scene}}".to_string(),
+        "--crop".to_string(),
+        "{{Task.Param.Crop}}".to_string(),
+        "--quiet".to_string(),
+        "-o".to_string(),
+        "{{Param.PartsDir}}/{{Task.Param.Frame}}.tile{{Task.Param.Tile}}.exr".to_string(),
+    ];
+    render_args.extend(opts.render_args.iter().cloned());
+    let mut merge_args = vec![
+        "merge".to_string(),
+        "-o".to_string(),
+        format!(
+            "{{{{Param.OutDir}}}}/{{{{Task.Param.Frame}}}}.{}",
+            opts.format
+        ),
+    ];
+    for k in 0..crops.len() {
+        merge_args.push(format!(
+            "{{{{Param.PartsDir}}}}/{}",
+            part_name("{{Task.Param.Frame}}", k)
+        ));
+    }
+    let name = format!(
+        "penumbra: {} frame{} of {w}x{h} in {} tiles",
+        names.len(),
+        if names.len() == 1 { "" } else { "s" },
+        opts.grid
+    );
+    let mut y = String::new();
+    let mut line = |s: &str| {
+        y.push_str(s);
+        y.push('\n');
+    };
+    line(&format!("specificationVersion: {SPECIFICATION}"));
+    line(&format!("name: {}", q(&name)));
+    line("parameterDefinitions:");
+    line("- name: Penumbra");
+    line("  type: STRING");
+    line("  description: \"The penumbra binary the workers run.\"");
+    line(&format!("  default: {}", q(utf8(&opts.penumbra)?)));
+    for (param, dir, what) in [
+        (
+            "PartsDir",
+            &opts.parts_dir,
+            "The folder of the tiles (EXR parts).",
+        ),
+        ("OutDir", &opts.out_dir, "The folder of the merged frames."),
+    ] {
+        line(&format!("- name: {param}"));
+        line("  type: PATH");
+        line("  objectType: DIRECTORY");
+        line("  dataFlow: OUT");
+        line(&format!("  description: {}", q(what)));
+        line(&format!("  default: {}", q(utf8(dir)?)));
+    }
+    line("jobEnvironments:");
+    line("- name: Folders");
+    line("  description: \"Creates the parts and output folders.\"");
+    line("  script:");
+    line("    actions:");
+    line("      onEnter:");
+    line("        command: mkdir");
+    line("        args: [\"-p\", \"{{Param.PartsDir}}\", \"{{Param.OutDir}}\"]");
+    line("steps:");
+    line("- name: Render");
+    line("  description: \"One tile of one frame: penumbra render --crop.\"");
+    line("  parameterSpace:");
+    line("    taskParameterDefinitions:");
+    line("    - name: Frame");
+    line("      type: STRING");
+    line(&format!("      range: {}", list(&names)));
+    line("    - name: Scene");
+    line("      type: PATH");
+    line(&format!("      range: {}", list(&scenes)));
+    line("    - name: Tile");
+    line("      type: INT");
+    line(&format!("      range: [{}]", tile_numbers.join(", ")));
+    line("    - name: Crop");
+    line("      type: STRING");
+    line(&format!("      range: {}", list(&crop_text)));
+    line("    combination: \"(Frame, Scene) * (Tile, Crop)\"");
+    line("  script:");
+    line("    actions:");
+    line("      onRun:");
+    line("        command: \"{{Param.Penumbra}}\"");
+    line(&format!("        args: {}", list(&render_args)));
+    line("- name: Merge");
+    line("  description: \"A frame from its tiles: penumbra merge.\"");
+    line("  dependencies:");
+    line("  - dependsOn: Render");
+    line("  parameterSpace:");
+    line("    taskParameterDefinitions:");
+    line("    - name: Frame");
+    line("      type: STRING");
+    line(&format!("      range: {}", list(&names)));
+    line("  script:");
+    line("    actions:");
+    line("      onRun:");
+    line("        command: \"{{Param.Penumbra}}\"");
+    line(&format!("        args: {}", list(&merge_args)));
+    Ok(y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(p: &str, w: u32, h: u32) -> FrameScene {
+        FrameScene {
+            scene: p.into(),
+            width: w,
+            height: h,
+        }
+    }
+
+    fn opts(frames: Vec<FrameScene>) -> JobOptions {
+        JobOptions {
+            frames,
+            grid: Grid { cols: 2, rows: 2 },
+            penumbra: "/bin/penumbra".into(),
+            parts_dir: "/tmp/parts".into(),
+            out_dir: "/tmp/out".into(),
+            format: "png".into(),
+            render_args: vec!["--spp".into(), "4".into()],
+        }
+    }
+
+    #[test]
+    fn the_template_lists_frames_tiles_and_the_merge() {
+        let t = openjd_template(&opts(vec![
+            frame("/s/shot.0001.toml", 8, 6),
+            frame("/s/shot.0002.toml", 8, 6),
+        ]))
+        .unwrap();
+        assert!(
+            t.starts_with("specificationVersion: jobtemplate-2023-09\n"),
+            "{t}"
+        );
+        assert!(t.contains("range: [\"shot.0001\", \"shot.0002\"]"), "{t}");
+        assert!(t.contains("range: [\"0,0,4,3\", \"4,0,8,3\", \"0,3,4,6\", \"4,3,8,6\"]"));
+        assert!(t.contains("\"--crop\", \"{{Task.Param.Crop}}\""), "{t}");
+        assert!(t.contains("\"--spp\", \"4\"]"), "{t}");
+        assert!(
+            t.contains("\"{{Param.OutDir}}/{{Task.Param.Frame}}.png\""),
+            "{t}"
+        );
+        assert!(t.contains("\"{{Param.PartsDir}}/{{Task.Param.Frame}}.tile3.exr\"]"));
+        assert!(t.contains("- dependsOn: Render"));
+    }
+
+    #[test]
+    fn bad_sequences_are_refused_by_name() {
+        let e = openjd_template(&opts(vec![
+            frame("/a/shot.toml", 8, 6),
+            frame("/b/shot.toml", 8, 6),
+        ]))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("/b/shot.toml: its frame name \"shot\""),
+            "{e}"
+        );
+        let e = openjd_template(&opts(vec![
+            frame("/a/1.toml", 8, 6),
+            frame("/a/2.toml", 8, 7),
+        ]))
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("/a/2.toml: a 8x7 image: expected 8x6"), "{e}");
+        let mut o = opts(vec![frame("/a/1.toml", 1, 6)]);
+        assert!(openjd_template(&o)
+            .unwrap_err()
+            .to_string()
+            .contains("--tiles"));
+        o.format = "tif".into();
+        assert!(openjd_template(&o)
+            .unwrap_err()
+            .to_string()
+            .contains("--format"));
+        assert!(matches!(
+            openjd_template(&opts(vec![])),
+            Err(FarmError::NoScenes)
+        ));
+    }
+
+    #[test]
+    fn strings_are_quoted_for_yaml() {
+        assert_eq!(q("a \"b\" \\ c\n"), "\"a \\\"b\\\" \\\\ c\\n\"");
+    }
+}
