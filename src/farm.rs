@@ -16,7 +16,8 @@
 //!   rendered on one machine ([`crate::render::merge`]).
 //!
 //! The job parameters `Penumbra` (the binary; default: the one that wrote the template),
-//! `PartsDir` and `OutDir` (default: as given, made absolute) can be changed at submission
+//! `PartsDir` and `OutDir` (default: as given, relative to the template's folder, as OpenJD
+//! requires of a PATH parameter's default) can be changed at submission
 //! (`openjd run job.yaml -p OutDir=/shared/frames`); a job environment creates both folders
 //! (`mkdir -p`) when a worker's session starts. The scene paths are written absolute: they
 //! must name the same files on the workers (shared storage, or the farm's path mapping).
@@ -48,9 +49,10 @@ pub struct JobOptions {
     pub grid: Grid,
     /// The `penumbra` binary the workers run (the default of the `Penumbra` parameter).
     pub penumbra: PathBuf,
-    /// Where the tiles go (the default of `PartsDir`).
+    /// Where the tiles go (the default of `PartsDir`), relative to the template's folder
+    /// (OpenJD joins a PATH parameter's default to it; see [`relative_to`]).
     pub parts_dir: PathBuf,
-    /// Where the frames go (the default of `OutDir`).
+    /// Where the frames go (the default of `OutDir`), relative to the template's folder.
     pub out_dir: PathBuf,
     /// The frames' format: `png` or `exr`.
     pub format: String,
@@ -147,6 +149,39 @@ pub fn tiles(frames: &[FrameScene], grid: Grid) -> Result<Vec<Crop>, FarmError> 
         }
     }
     Ok(Crop::grid(first.width, first.height, grid.cols, grid.rows)?)
+}
+
+/// `path` relative to the folder `base` (both absolute), lexically: `.` and `..` are
+/// resolved as written and symbolic links are not followed. OpenJD requires the default of
+/// a PATH parameter to be relative, and joins it to the job template's folder.
+pub fn relative_to(path: &Path, base: &Path) -> PathBuf {
+    use std::path::Component;
+    fn norm(p: &Path) -> Vec<Component<'_>> {
+        let mut v: Vec<Component> = Vec::new();
+        for c in p.components() {
+            match c {
+                Component::CurDir => {}
+                Component::ParentDir if matches!(v.last(), Some(Component::Normal(_))) => {
+                    v.pop();
+                }
+                c => v.push(c),
+            }
+        }
+        v
+    }
+    let (p, b) = (norm(path), norm(base));
+    let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut r = PathBuf::new();
+    for _ in common..b.len() {
+        r.push("..");
+    }
+    for c in &p[common..] {
+        r.push(c.as_os_str());
+    }
+    if r.as_os_str().is_empty() {
+        r.push(".");
+    }
+    r
 }
 
 /// A YAML double-quoted scalar (JSON's string syntax, which YAML reads the same).
@@ -349,6 +384,15 @@ mod tests {
         );
         assert!(t.contains("\"{{Param.PartsDir}}/{{Task.Param.Frame}}.tile3.exr\"]"));
         assert!(t.contains("- dependsOn: Render"));
+    }
+
+    #[test]
+    fn paths_are_made_relative_to_the_template() {
+        let r = |p: &str, b: &str| relative_to(Path::new(p), Path::new(b));
+        assert_eq!(r("/a/b/parts", "/a/b"), PathBuf::from("parts"));
+        assert_eq!(r("/a/x/./y", "/a/b/c"), PathBuf::from("../../x/y"));
+        assert_eq!(r("/a/b/../c", "/a"), PathBuf::from("c"));
+        assert_eq!(r("/a", "/a"), PathBuf::from("."));
     }
 
     #[test]

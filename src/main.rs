@@ -341,7 +341,8 @@ struct FarmTemplateArgs {
     /// The job template to write (YAML).
     #[arg(short, long, default_value = "job.yaml")]
     output: PathBuf,
-    /// The folder of the tiles (default of the job parameter PartsDir).
+    /// The folder of the tiles (default of the job parameter PartsDir; written relative to
+    /// the template's folder).
     #[arg(long, default_value = "parts")]
     parts_dir: PathBuf,
     /// The folder of the merged frames, STEM.png or STEM.exr (default of OutDir).
@@ -602,6 +603,10 @@ fn run_farm_template(a: FarmTemplateArgs) -> anyhow::Result<()> {
             std::env::current_exe().context("cannot find this binary's path: give --penumbra")?
         }
     };
+    // OpenJD joins a PATH parameter's default to the template's folder.
+    let template_dir = absolute(&a.output)?
+        .parent()
+        .map_or_else(|| PathBuf::from("/"), PathBuf::from);
     let mut render_args = Vec::new();
     if let Some(w) = a.size.width {
         render_args.extend(["--width".to_string(), w.to_string()]);
@@ -614,8 +619,8 @@ fn run_farm_template(a: FarmTemplateArgs) -> anyhow::Result<()> {
         frames,
         grid: a.tiles,
         penumbra,
-        parts_dir: absolute(&a.parts_dir)?,
-        out_dir: absolute(&a.out_dir)?,
+        parts_dir: farm::relative_to(&absolute(&a.parts_dir)?, &template_dir),
+        out_dir: farm::relative_to(&absolute(&a.out_dir)?, &template_dir),
         format: a.format.clone(),
         render_args,
     };
