@@ -57,8 +57,11 @@ pub struct JobOptions {
     /// The frames' format: `png` or `exr`.
     pub format: String,
     /// More arguments of every `penumbra render` task (`--shadows sampled`, `--spp 4`, ...),
-    /// after the scene, the crop and the output.
+    /// after the scene, the crop and the output; none of [`RESERVED_ARGS`].
     pub render_args: Vec<String>,
+    /// `--width` and `--height` of every task, where given (the frames' sizes in
+    /// [`FrameScene`] are the sizes after them).
+    pub size: (Option<u32>, Option<u32>),
 }
 
 /// Why a job template could not be written; each names the scene or value at fault.
@@ -103,9 +106,28 @@ pub enum FarmError {
     /// An unknown output format.
     #[error("--format {0:?}: expected png or exr")]
     Format(String),
+    /// A render argument that the job sets itself.
+    #[error(
+        "{0:?} after --: expected render flags other than --crop, -o/--output, -q/--quiet and \
+         --width/--height (the job sets the crop, the output and --quiet; give the size to \
+         farm-template itself)"
+    )]
+    Reserved(String),
     /// The tile grid does not fit the image.
     #[error("--tiles: {0}")]
     Grid(#[from] CropError),
+}
+
+/// The `penumbra render` flags a job sets itself, refused among [`JobOptions::render_args`]
+/// (the size changes the tiles, so it is given to the template and passed on by it).
+pub const RESERVED_ARGS: [&str; 7] = [
+    "--crop", "-o", "--output", "--quiet", "-q", "--width", "--height",
+];
+
+/// The first of `args` that [`RESERVED_ARGS`] holds (also as `--flag=value`).
+fn reserved(args: &[String]) -> Option<&String> {
+    args.iter()
+        .find(|a| RESERVED_ARGS.contains(&a.split('=').next().unwrap_or(a)))
 }
 
 /// The name of the frame of `scene`: its file's stem (`shot.0001` for `shot.0001.toml`).
@@ -224,6 +246,9 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
     if !matches!(opts.format.as_str(), "png" | "exr") {
         return Err(FarmError::Format(opts.format.clone()));
     }
+    if let Some(a) = reserved(&opts.render_args) {
+        return Err(FarmError::Reserved(a.clone()));
+    }
     let names = frame_names(&opts.frames)?;
     let crops = tiles(&opts.frames, opts.grid)?;
     let scenes = opts
@@ -244,6 +269,11 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
         "{{Param.PartsDir}}/{{Task.Param.Frame}}.tile{{Task.Param.Tile}}.exr".to_string(),
     ];
     render_args.extend(opts.render_args.iter().cloned());
+    for (flag, v) in [("--width", opts.size.0), ("--height", opts.size.1)] {
+        if let Some(v) = v {
+            render_args.extend([flag.to_string(), v.to_string()]);
+        }
+    }
     let mut merge_args = vec![
         "merge".to_string(),
         "-o".to_string(),
@@ -360,6 +390,7 @@ mod tests {
             out_dir: "/tmp/out".into(),
             format: "png".into(),
             render_args: vec!["--spp".into(), "4".into()],
+            size: (Some(8), None),
         }
     }
 
@@ -377,7 +408,7 @@ mod tests {
         assert!(t.contains("range: [\"shot.0001\", \"shot.0002\"]"), "{t}");
         assert!(t.contains("range: [\"0,0,4,3\", \"4,0,8,3\", \"0,3,4,6\", \"4,3,8,6\"]"));
         assert!(t.contains("\"--crop\", \"{{Task.Param.Crop}}\""), "{t}");
-        assert!(t.contains("\"--spp\", \"4\"]"), "{t}");
+        assert!(t.contains("\"--spp\", \"4\", \"--width\", \"8\"]"), "{t}");
         assert!(
             t.contains("\"{{Param.OutDir}}/{{Task.Param.Frame}}.png\""),
             "{t}"
@@ -419,6 +450,10 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("--tiles"));
+        o.render_args = vec!["--output=x.png".into()];
+        let e = openjd_template(&o).unwrap_err().to_string();
+        assert!(e.starts_with("\"--output=x.png\" after --"), "{e}");
+        o.render_args.clear();
         o.format = "tif".into();
         assert!(openjd_template(&o)
             .unwrap_err()

@@ -607,14 +607,6 @@ fn run_farm_template(a: FarmTemplateArgs) -> anyhow::Result<()> {
     let template_dir = absolute(&a.output)?
         .parent()
         .map_or_else(|| PathBuf::from("/"), PathBuf::from);
-    let mut render_args = Vec::new();
-    if let Some(w) = a.size.width {
-        render_args.extend(["--width".to_string(), w.to_string()]);
-    }
-    if let Some(h) = a.size.height {
-        render_args.extend(["--height".to_string(), h.to_string()]);
-    }
-    render_args.extend(a.render_args.iter().cloned());
     let opts = farm::JobOptions {
         frames,
         grid: a.tiles,
@@ -622,7 +614,8 @@ fn run_farm_template(a: FarmTemplateArgs) -> anyhow::Result<()> {
         parts_dir: farm::relative_to(&absolute(&a.parts_dir)?, &template_dir),
         out_dir: farm::relative_to(&absolute(&a.out_dir)?, &template_dir),
         format: a.format.clone(),
-        render_args,
+        render_args: a.render_args.clone(),
+        size: (a.size.width, a.size.height),
     };
     let text = farm::openjd_template(&opts)?;
     penumbra::files::write_atomic(&a.output, text.as_bytes())

@@ -39,6 +39,8 @@ from typing import Iterable, Sequence
 __all__ = ["render", "find_binary", "tiles"]
 
 _SIZE_FLAGS = ("--width", "--height")
+# The render flags each task sets itself.
+_RESERVED = ("--crop", "-o", "--output", "-q", "--quiet")
 
 
 def find_binary(penumbra: str | os.PathLike | None = None) -> str:
@@ -62,20 +64,32 @@ def find_binary(penumbra: str | os.PathLike | None = None) -> str:
     return p
 
 
-def _die_with_parent() -> None:
-    # Linux: the child gets SIGKILL when the worker process that started it dies, so that
-    # a killed worker leaves no render running on.
+def _libc_prctl():
+    # Resolved once, in the parent: the child of a fork in a threaded process must not
+    # load libraries.
+    if not sys.platform.startswith("linux"):
+        return None
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):
-        pass
+        return None
+
+
+_PRCTL = _libc_prctl()
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    # Linux: the child gets SIGKILL when the worker that started it dies, so that a killed
+    # worker leaves no render running on.
+    _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
 
 
 def _run(cmd: Sequence[str]) -> str:
     """Runs ``cmd``; its stdout, or a ``RuntimeError`` with the command and its stderr."""
-    pre = _die_with_parent if sys.platform.startswith("linux") else None
+    pre = _die_with_parent if _PRCTL is not None else None
     r = subprocess.run(
         list(cmd), stdin=subprocess.DEVNULL, capture_output=True, text=True, preexec_fn=pre
     )
@@ -114,11 +128,8 @@ def _render_tile(binary: str, scene: str, crops: list[str], k: int, part: str,
     return part
 
 
-def _merge(binary: str, out: str, parts: list[str], keep_parts: bool, *_done) -> str:
+def _merge(binary: str, out: str, parts: list[str], *_done) -> str:
     _run([binary, "merge", "-o", out, *parts])
-    if not keep_parts:
-        for p in parts:
-            Path(p).unlink(missing_ok=True)
     return out
 
 
@@ -151,8 +162,8 @@ def render(frames: Iterable[str | os.PathLike], client, tiles: tuple[int, int] =
     (``--spp 4``, ``--shadows sampled``, ``--width 1920``...); ``threads`` is each task's
     ``--threads`` (default: all the worker's cores). A failing task is retried up to
     ``retries`` times; then its error, with penumbra's message, is raised here.
-    ``progress`` draws a bar on stderr. The parts are removed after each merge unless
-    ``keep_parts``. ``penumbra``: the binary (default: ``PENUMBRA_BIN``, else the ``PATH``),
+    ``progress`` draws a bar on stderr. The parts are removed once every frame is merged,
+    unless ``keep_parts``. ``penumbra``: the binary (default: ``PENUMBRA_BIN``, else the ``PATH``),
     which must be at that path on every worker.
     """
     if format not in ("png", "exr"):
@@ -176,12 +187,18 @@ def render(frames: Iterable[str | os.PathLike], client, tiles: tuple[int, int] =
     out.mkdir(parents=True, exist_ok=True)
     parts_dir.mkdir(parents=True, exist_ok=True)
     args = [str(a) for a in args]
+    for a in args:
+        if a.split("=", 1)[0] in _RESERVED:
+            raise ValueError(
+                f"args: {a!r}: expected penumbra render flags other than --crop, -o/--output "
+                "and -q/--quiet (each task sets its crop, its output and --quiet)"
+            )
     if threads is not None:
         args += ["--threads", str(threads)]
     n = cols * rows
     # Keys unique to this call, so that no result of an earlier call is taken for it.
     job = uuid.uuid4().hex[:12]
-    renders, merges = [], []
+    renders, merges, all_parts = [], [], []
     for scene, stem in zip(frames, stems):
         # The crops, planned on a worker (it reads the scene, as the renders will).
         crops = client.submit(
@@ -198,16 +215,23 @@ def render(frames: Iterable[str | os.PathLike], client, tiles: tuple[int, int] =
             for k in range(n)
         ]
         renders += tile_futures
+        all_parts += frame_parts
         merges.append(
             client.submit(
-                _merge, binary, str(out / f"{stem}.{format}"), frame_parts, keep_parts,
-                *tile_futures, key=f"penumbra-merge-{stem}-{job}", retries=retries,
+                _merge, binary, str(out / f"{stem}.{format}"), frame_parts, *tile_futures, key=f"penumbra-merge-{stem}-{job}", retries=retries,
                 pure=False,
             )
         )
     if progress:
-        _progress(renders + merges, f"penumbra: {len(frames)} frames x {n} tiles", sys.stderr)
-    return [Path(p) for p in client.gather(merges)]
+        what = f"penumbra: {len(frames)} frame{'' if len(frames) == 1 else 's'} x {n} tiles"
+        _progress(renders + merges, what, sys.stderr)
+    images = [Path(p) for p in client.gather(merges)]
+    # Removed here, once every frame is merged, not by the merge tasks: a merge rerun (its
+    # worker lost after it wrote the frame) still finds its parts.
+    if not keep_parts:
+        for p in all_parts:
+            Path(p).unlink(missing_ok=True)
+    return images
 
 
 def tiles_of(binary: str, scene: str, grid: tuple[int, int], args: Sequence[str]) -> list[str]:

@@ -73,6 +73,8 @@ def test_a_worker_killed_mid_job_still_gives_the_whole_identical_frames(tmp_path
     t.join(timeout=300)
     assert not t.is_alive(), "the job did not finish after the worker was killed"
     assert "error" not in result, result.get("error")
+    # The worker did die (its nanny started a new one, at another address).
+    assert victim not in client.scheduler_info()["workers"]
     # The kill came mid-job: tiles were still to be rendered.
     assert done_before < 16, done_before
     assert sorted(p.name for p in parts.iterdir()) == sorted(
@@ -87,6 +89,8 @@ def test_bad_arguments_are_refused_by_name(tmp_path, client):
         farm.render(scenes, client, tiles=(0, 2), penumbra=binary())
     with pytest.raises(ValueError, match="format='tif'"):
         farm.render(scenes, client, format="tif", penumbra=binary())
+    with pytest.raises(ValueError, match="'--crop'"):
+        farm.render(scenes, client, args=["--crop", "0,0,2,2"], penumbra=binary())
     with pytest.raises(FileNotFoundError, match="/nonexistent/penumbra"):
         farm.render(scenes, client, penumbra="/nonexistent/penumbra")
     # A render that fails on the workers: its error, with penumbra's message, after the

@@ -70,3 +70,7 @@ def test_the_template_refuses_a_sequence_of_two_sizes(tmp_path):
     assert r.returncode == 2, r.stderr
     assert f"{b}: a 50x32 image: expected 48x32, the size of {a}" in r.stderr, r.stderr
     assert not (tmp_path / "job.yaml").exists()
+    r = subprocess.run([binary(), "farm-template", str(a), "-o", str(tmp_path / "job.yaml"),
+                        "--", "--spp", "2", "-o", "x.png"], capture_output=True, text=True)
+    assert r.returncode == 2 and '"-o" after --: expected render flags other than' in r.stderr
+    assert not (tmp_path / "job.yaml").exists()
