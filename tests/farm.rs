@@ -31,6 +31,28 @@ fn methods(sc: &Scene) -> Vec<(&'static str, Method)> {
     ]
 }
 
+/// Three collinear tube lights in a row (one clipper serves the row) over a box and a
+/// glossy floor.
+fn row_of_lights(w: u32, h: u32) -> Scene {
+    let mut text =
+        format!("[camera]\neye = [4, -5, 3]\nlook_at = [0, 0, 0.4]\nwidth = {w}\nheight = {h}\n");
+    for x in [-2.0, -0.6, 0.8] {
+        text += &format!(
+            "[[light]]\na = [{x}, 0.3, 2]\nb = [{}, 0.3, 2]\nintensity = 2\nemission = \"tube\"\n",
+            x + 1.2
+        );
+    }
+    text += "[[mesh]]\ngenerator = \"plane\"\nparams = { size = [8, 8] }\n\
+             material = { albedo = [0.6, 0.6, 0.6], specular = [0.3, 0.3, 0.3], shininess = 40 }\n\
+             [[mesh]]\ngenerator = \"box\"\nparams = { min = [-0.5, -0.4, 0], max = [0.5, 0.4, 0.9] }\n";
+    penumbra::scene::load::load_str(
+        &text,
+        std::path::Path::new("."),
+        std::path::Path::new("mem/row.toml"),
+    )
+    .unwrap()
+}
+
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -66,8 +88,12 @@ fn crops_are_the_same_pixels_as_the_whole_frame() {
         ("airplane-blocks.toml", 53, 29),
         ("glossy-tubes.toml", 47, 31),
         ("sample-b.toml", 40, 30),
+        ("a row of lights", 45, 33),
     ] {
-        let sc = common::shipped(name, w, h);
+        let sc = match name {
+            "a row of lights" => row_of_lights(w, h),
+            _ => common::shipped(name, w, h),
+        };
         let crops = [
             Crop::full(w, h),
             Crop {
@@ -110,6 +136,10 @@ fn crops_are_the_same_pixels_as_the_whole_frame() {
         for (mname, m) in methods(&sc) {
             for spp in [4, 3] {
                 let whole = in_pool(2, || render::render(&sc, &m, spp, &|_| {}).unwrap());
+                if name == "a row of lights" && mname == "analytic" {
+                    let shared = whole.1.shadows.builds.iter().flatten();
+                    assert!(shared.filter(|b| b.shared_with.is_some()).count() >= 1);
+                }
                 for (k, &c) in crops.iter().enumerate() {
                     let threads = 1 + 2 * (k % 2);
                     let limits = Limits {
