@@ -292,11 +292,50 @@ fn merged_parts_are_the_bytes_of_the_whole_render() {
             "{parts_ext} parts to {out_ext}"
         );
     }
+    // The EXR header itself says where the part sits (read here byte by byte, not by the
+    // crate that wrote it): dataWindow is the crop (inclusive corners), displayWindow the
+    // frame.
+    let exr = std::fs::read(d.join("part4.exr")).unwrap();
+    let c: Crop = crops[4].parse().unwrap();
+    let (x1, y1) = (c.x1 as i32 - 1, c.y1 as i32 - 1);
+    assert_eq!(
+        exr_box(&exr, "dataWindow"),
+        Some([c.x0 as i32, c.y0 as i32, x1, y1])
+    );
+    assert_eq!(exr_box(&exr, "displayWindow"), Some([0, 0, 44, 25]));
     // A part read back knows its place: the EXR's data window, the PNG's text chunk.
     for ext in ["exr", "png"] {
         let p = render::merge::read_part(&d.join(format!("part4.{ext}"))).unwrap();
         assert_eq!(p.placement.crop.to_string(), crops[4]);
         assert_eq!((p.placement.width, p.placement.height), (45, 26));
+    }
+}
+
+/// The box2i attribute `name` of an OpenEXR header (xMin, yMin, xMax, yMax, inclusive):
+/// after the magic number and version, attributes are `name\0type\0` and a little-endian
+/// i32 size, then the value; an empty name ends the header.
+fn exr_box(file: &[u8], name: &str) -> Option<[i32; 4]> {
+    let mut at = 8;
+    let cstr = |at: &mut usize| -> Option<&[u8]> {
+        let end = *at + file[*at..].iter().position(|&b| b == 0)?;
+        let s = &file[*at..end];
+        *at = end + 1;
+        Some(s)
+    };
+    loop {
+        let n = cstr(&mut at)?;
+        if n.is_empty() {
+            return None;
+        }
+        let ty = cstr(&mut at)?;
+        let size = i32::from_le_bytes(file[at..at + 4].try_into().ok()?) as usize;
+        at += 4;
+        if n == name.as_bytes() && ty == b"box2i" {
+            let v =
+                |k: usize| i32::from_le_bytes(file[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
+            return Some([v(0), v(1), v(2), v(3)]);
+        }
+        at += size;
     }
 }
 
