@@ -8,7 +8,7 @@
 #   - one analytic and one sampled (N = 16, stratified) `penumbra render` under
 #     `/usr/bin/time -f %M` for the peak RSS of each, the analytic render's summary giving the
 #     triangle and light counts and the per-pixel counters.
-# Prints the machine line, then one markdown table:
+# Prints the machine line, then two markdown tables (the second: the analytic phases):
 #   analytic s: analytic shadow time, buffer build included; ratio: that / Embree at N = 16
 #   (target <= 1.0); first N whose penumbra_max_abs <= 1/255 ("> 1024" when none), its time
 #   and the analytic speedup against it (target >= 20); peak RSS analytic / sampled (target:
@@ -101,6 +101,25 @@ for entry in "${scenes[@]}"; do
       printf "| %s | %s | %s | %.3f | %.3f | %s | %s | %s | %s | %.0f / %.0f | %s / %s / %s |\n",
         scene, tris, lights, a, t16, ratio, fn, fs, fsp, rss_a / 1024, rss_s / 1024, c[1], c[2], c[3]
     }' "$d/compare.csv"
+done
+
+# Where the analytic time goes, scene by scene (medians of compare's rounds): the buffer
+# builds (occluder gathering included), the candidate walk alone (selection-only pass),
+# the clipping (visibility-only pass less the walk), the closed-form integration and the
+# shading; against Embree's shadow rays at N = 16, the floor the targets compare with.
+echo
+printf '| scene | build s | walk s | clip s | integration and shading s | analytic s | Embree N=16 rays s |\n'
+printf '|---|---|---|---|---|---|---|\n'
+for entry in "${scenes[@]}"; do
+  read -r s _ <<< "$entry"
+  f=$out/$s/compare.csv
+  [ -f "$f" ] || continue
+  awk -F, -v scene="$s" '
+    NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
+    $col["method"] == "analytic" {
+      b = $col["build_s"]; w = $col["select_s"]; c = $col["clip_s"]; sh = $col["shade_s"]; a = $col["shadow_s"] }
+    $col["method"] == "sampled" && $col["strategy"] == "stratified" && $col["samples"] == 16 { r = $col["rays_s"] }
+    END { printf "| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n", scene, b, w, c, sh, a, r }' "$f"
 done
 for m in "${skipped[@]}"; do
   echo "skipped $m"
