@@ -256,10 +256,52 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
         .iter()
         .map(|f| utf8(&f.scene).map(str::to_string))
         .collect::<Result<Vec<_>, _>>()?;
-    let crop_text: Vec<String> = crops.iter().map(Crop::to_string).collect();
-    let tile_numbers: Vec<String> = (0..crops.len()).map(|k| k.to_string()).collect();
     let (w, h) = (opts.frames[0].width, opts.frames[0].height);
-    let mut render_args = vec![
+    let name = format!(
+        "penumbra: {} frame{} of {w}x{h} in {} tiles",
+        names.len(),
+        if names.len() == 1 { "" } else { "s" },
+        opts.grid
+    );
+    let mut y = Yaml(String::new());
+    template_head(&mut y, &name, opts)?;
+    let space = RenderSpace {
+        names: &names,
+        scenes: &scenes,
+        tiles: (0..crops.len()).map(|k| k.to_string()).collect(),
+        crops: crops.iter().map(Crop::to_string).collect(),
+    };
+    template_steps(
+        &mut y,
+        &space,
+        &render_args(opts),
+        &merge_args(opts, crops.len()),
+    );
+    Ok(y.0)
+}
+
+/// A YAML document written line by line.
+struct Yaml(String);
+
+impl Yaml {
+    fn line(&mut self, s: &str) {
+        self.0.push_str(s);
+        self.0.push('\n');
+    }
+}
+
+/// The task parameters of the Render step: frames with their scenes, tiles with their crops.
+struct RenderSpace<'a> {
+    names: &'a [String],
+    scenes: &'a [String],
+    tiles: Vec<String>,
+    crops: Vec<String>,
+}
+
+/// The Render step's command line after the binary: one tile of one frame into the parts
+/// folder, with the user's render flags.
+fn render_args(opts: &JobOptions) -> Vec<String> {
+    let mut args = vec![
         "render".to_string(),
         "{{Task.Param.Scene}}".to_string(),
         "--crop".to_string(),
@@ -268,13 +310,18 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
         "-o".to_string(),
         "{{Param.PartsDir}}/{{Task.Param.Frame}}.tile{{Task.Param.Tile}}.exr".to_string(),
     ];
-    render_args.extend(opts.render_args.iter().cloned());
+    args.extend(opts.render_args.iter().cloned());
     for (flag, v) in [("--width", opts.size.0), ("--height", opts.size.1)] {
         if let Some(v) = v {
-            render_args.extend([flag.to_string(), v.to_string()]);
+            args.extend([flag.to_string(), v.to_string()]);
         }
     }
-    let mut merge_args = vec![
+    args
+}
+
+/// The Merge step's command line after the binary: a frame from its `tiles` parts.
+fn merge_args(opts: &JobOptions, tiles: usize) -> Vec<String> {
+    let mut args = vec![
         "merge".to_string(),
         "-o".to_string(),
         format!(
@@ -282,30 +329,25 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
             opts.format
         ),
     ];
-    for k in 0..crops.len() {
-        merge_args.push(format!(
+    for k in 0..tiles {
+        args.push(format!(
             "{{{{Param.PartsDir}}}}/{}",
             part_name("{{Task.Param.Frame}}", k)
         ));
     }
-    let name = format!(
-        "penumbra: {} frame{} of {w}x{h} in {} tiles",
-        names.len(),
-        if names.len() == 1 { "" } else { "s" },
-        opts.grid
-    );
-    let mut y = String::new();
-    let mut line = |s: &str| {
-        y.push_str(s);
-        y.push('\n');
-    };
-    line(&format!("specificationVersion: {SPECIFICATION}"));
-    line(&format!("name: {}", q(&name)));
-    line("parameterDefinitions:");
-    line("- name: Penumbra");
-    line("  type: STRING");
-    line("  description: \"The penumbra binary the workers run.\"");
-    line(&format!("  default: {}", q(utf8(&opts.penumbra)?)));
+    args
+}
+
+/// The template's version, name, job parameters (the binary, the two folders) and the job
+/// environment that creates the folders.
+fn template_head(y: &mut Yaml, name: &str, opts: &JobOptions) -> Result<(), FarmError> {
+    y.line(&format!("specificationVersion: {SPECIFICATION}"));
+    y.line(&format!("name: {}", q(name)));
+    y.line("parameterDefinitions:");
+    y.line("- name: Penumbra");
+    y.line("  type: STRING");
+    y.line("  description: \"The penumbra binary the workers run.\"");
+    y.line(&format!("  default: {}", q(utf8(&opts.penumbra)?)));
     for (param, dir, what) in [
         (
             "PartsDir",
@@ -314,59 +356,63 @@ pub fn openjd_template(opts: &JobOptions) -> Result<String, FarmError> {
         ),
         ("OutDir", &opts.out_dir, "The folder of the merged frames."),
     ] {
-        line(&format!("- name: {param}"));
-        line("  type: PATH");
-        line("  objectType: DIRECTORY");
-        line("  dataFlow: OUT");
-        line(&format!("  description: {}", q(what)));
-        line(&format!("  default: {}", q(utf8(dir)?)));
+        y.line(&format!("- name: {param}"));
+        y.line("  type: PATH");
+        y.line("  objectType: DIRECTORY");
+        y.line("  dataFlow: OUT");
+        y.line(&format!("  description: {}", q(what)));
+        y.line(&format!("  default: {}", q(utf8(dir)?)));
     }
-    line("jobEnvironments:");
-    line("- name: Folders");
-    line("  description: \"Creates the parts and output folders.\"");
-    line("  script:");
-    line("    actions:");
-    line("      onEnter:");
-    line("        command: mkdir");
-    line("        args: [\"-p\", \"{{Param.PartsDir}}\", \"{{Param.OutDir}}\"]");
-    line("steps:");
-    line("- name: Render");
-    line("  description: \"One tile of one frame: penumbra render --crop.\"");
-    line("  parameterSpace:");
-    line("    taskParameterDefinitions:");
-    line("    - name: Frame");
-    line("      type: STRING");
-    line(&format!("      range: {}", list(&names)));
-    line("    - name: Scene");
-    line("      type: PATH");
-    line(&format!("      range: {}", list(&scenes)));
-    line("    - name: Tile");
-    line("      type: INT");
-    line(&format!("      range: [{}]", tile_numbers.join(", ")));
-    line("    - name: Crop");
-    line("      type: STRING");
-    line(&format!("      range: {}", list(&crop_text)));
-    line("    combination: \"(Frame, Scene) * (Tile, Crop)\"");
-    line("  script:");
-    line("    actions:");
-    line("      onRun:");
-    line("        command: \"{{Param.Penumbra}}\"");
-    line(&format!("        args: {}", list(&render_args)));
-    line("- name: Merge");
-    line("  description: \"A frame from its tiles: penumbra merge.\"");
-    line("  dependencies:");
-    line("  - dependsOn: Render");
-    line("  parameterSpace:");
-    line("    taskParameterDefinitions:");
-    line("    - name: Frame");
-    line("      type: STRING");
-    line(&format!("      range: {}", list(&names)));
-    line("  script:");
-    line("    actions:");
-    line("      onRun:");
-    line("        command: \"{{Param.Penumbra}}\"");
-    line(&format!("        args: {}", list(&merge_args)));
-    Ok(y)
+    y.line("jobEnvironments:");
+    y.line("- name: Folders");
+    y.line("  description: \"Creates the parts and output folders.\"");
+    y.line("  script:");
+    y.line("    actions:");
+    y.line("      onEnter:");
+    y.line("        command: mkdir");
+    y.line("        args: [\"-p\", \"{{Param.PartsDir}}\", \"{{Param.OutDir}}\"]");
+    Ok(())
+}
+
+/// The two steps: Render over (frame, scene) x (tile, crop), and Merge per frame after it.
+fn template_steps(y: &mut Yaml, space: &RenderSpace, render: &[String], merge: &[String]) {
+    y.line("steps:");
+    y.line("- name: Render");
+    y.line("  description: \"One tile of one frame: penumbra render --crop.\"");
+    y.line("  parameterSpace:");
+    y.line("    taskParameterDefinitions:");
+    y.line("    - name: Frame");
+    y.line("      type: STRING");
+    y.line(&format!("      range: {}", list(space.names)));
+    y.line("    - name: Scene");
+    y.line("      type: PATH");
+    y.line(&format!("      range: {}", list(space.scenes)));
+    y.line("    - name: Tile");
+    y.line("      type: INT");
+    y.line(&format!("      range: [{}]", space.tiles.join(", ")));
+    y.line("    - name: Crop");
+    y.line("      type: STRING");
+    y.line(&format!("      range: {}", list(&space.crops)));
+    y.line("    combination: \"(Frame, Scene) * (Tile, Crop)\"");
+    y.line("  script:");
+    y.line("    actions:");
+    y.line("      onRun:");
+    y.line("        command: \"{{Param.Penumbra}}\"");
+    y.line(&format!("        args: {}", list(render)));
+    y.line("- name: Merge");
+    y.line("  description: \"A frame from its tiles: penumbra merge.\"");
+    y.line("  dependencies:");
+    y.line("  - dependsOn: Render");
+    y.line("  parameterSpace:");
+    y.line("    taskParameterDefinitions:");
+    y.line("    - name: Frame");
+    y.line("      type: STRING");
+    y.line(&format!("      range: {}", list(space.names)));
+    y.line("  script:");
+    y.line("    actions:");
+    y.line("      onRun:");
+    y.line("        command: \"{{Param.Penumbra}}\"");
+    y.line(&format!("        args: {}", list(merge)));
 }
 
 #[cfg(test)]

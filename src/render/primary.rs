@@ -6,7 +6,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::camera::PinholeCamera;
-use crate::embree::{Ray, Scene as EmbreeScene};
+use crate::embree::{Hit, Ray, Scene as EmbreeScene};
 use crate::rng;
 use crate::scene::{Mesh, Scene};
 use crate::shadows::Receiver;
@@ -443,76 +443,95 @@ pub fn trace_spans(
                         lamp_row[base + j - a] = (gm - scene.meshes.len() + 1) as u32;
                         continue;
                     }
-                    let mesh: &Mesh = &scene.meshes[gm];
-                    let tri = hit.prim_id as usize;
-                    let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
-                    // The hit point from the triangle's own vertices, in f64: it lies on the
-                    // triangle to rounding, which eye + t dir in f32 would not. Of Embree's hit
-                    // only the triangle is used: its t, u and v bits depend on the ISA Embree
-                    // picks at run time (rcp approximations, FMA), and everything below is a
-                    // function of the triangle and the ray alone, so the image is the same on
-                    // every host. Embree's barycentrics stand in only where the ray runs in the
-                    // triangle's plane.
-                    let (rel, (u, v)) = match plane_hit(eye_d, dirs[j], [v0, v1, v2]) {
-                        Some(p) => {
-                            let p = inset(p, [v0, v1, v2], in_plane_error(p, size));
-                            (p, barycentric(p, [v0, v1, v2]))
-                        }
-                        None => {
-                            let (u, v) = (hit.u as f64, hit.v as f64);
-                            let p = v0 + u * (v1 - v0) + v * (v2 - v0);
-                            (inset(p, [v0, v1, v2], in_plane_error(p, size)), (u, v))
-                        }
+                    let key = (y as u64 * w as u64) * spp as u64 + (base + j) as u64;
+                    let at = View {
+                        eye: eye_d,
+                        origin,
+                        size,
                     };
-                    let point = origin + rel;
-                    let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
-                    if ng == DVec3::ZERO {
-                        continue;
-                    }
-                    if ng.dot(dirs[j]) > 0.0 {
-                        ng = -ng;
-                    }
-                    let mut n = ng;
-                    // Per-corner normals, interpolated with Embree's hit barycentrics; the
-                    // geometric normal alone decides the receiver's side (the offset).
-                    if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
-                        let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
-                        let ns = ns.normalize_or_zero();
-                        // Interpolated normals are oriented like the geometry; follow the flip,
-                        // and fall back to the geometric normal where they disagree with it.
-                        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-                        if ns != DVec3::ZERO {
-                            n = ns;
-                        }
-                    }
-                    let i = base + j;
-                    let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
-                    let d = hit_offset(mag, rel, origin, ng, size);
-                    let x = origin + snap_f32(rel + lift(rel, ng, dirs[j], d));
-                    let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
-                        Gloss::mirror(n, -dirs[j].normalize(), mesh.shininess as f64)
-                    } else {
-                        Gloss::NONE
-                    };
-                    row[i - a] = Some(Surface {
-                        receiver: Receiver {
-                            x,
-                            n,
-                            key: (y as u64 * w as u64) * spp as u64 + i as u64,
-                            gloss,
-                            geom: hit.geom_id,
-                            prim: hit.prim_id,
-                        },
-                        point,
-                        ng,
-                        albedo: mesh.albedo_at(tri, u, v),
-                        specular: mesh.specular,
-                    });
+                    row[base + j - a] = surface_at(&scene.meshes[gm], &hit, dirs[j], &at, key);
                 }
             }
             progress(span);
         });
     (samples, lamps)
+}
+
+/// What a hit needs of the view: the eye (relative to the scene origin), the origin, and
+/// the scene's size (for the rounding bounds).
+struct View {
+    eye: DVec3,
+    origin: DVec3,
+    size: f64,
+}
+
+/// The surface sample of Embree's `hit` on `mesh` along the camera ray `dir` (None on a
+/// triangle of no area): the hit point, normals and receiver in f64 from the triangle's
+/// own vertices, `key` seeding the receiver's random numbers.
+fn surface_at(mesh: &Mesh, hit: &Hit, dir: DVec3, at: &View, key: u64) -> Option<Surface> {
+    let (eye_d, origin, size) = (at.eye, at.origin, at.size);
+    let tri = hit.prim_id as usize;
+    let [v0, v1, v2] = mesh.triangle(tri).map(to_d);
+    // The hit point from the triangle's own vertices, in f64: it lies on the triangle to
+    // rounding, which eye + t dir in f32 would not. Of Embree's hit only the triangle is
+    // used: its t, u and v bits depend on the ISA Embree picks at run time (rcp
+    // approximations, FMA), and everything below is a function of the triangle and the
+    // ray alone, so the image is the same on every host. Embree's barycentrics stand in
+    // only where the ray runs in the triangle's plane.
+    let (rel, (u, v)) = match plane_hit(eye_d, dir, [v0, v1, v2]) {
+        Some(p) => {
+            let p = inset(p, [v0, v1, v2], in_plane_error(p, size));
+            (p, barycentric(p, [v0, v1, v2]))
+        }
+        None => {
+            let (u, v) = (hit.u as f64, hit.v as f64);
+            let p = v0 + u * (v1 - v0) + v * (v2 - v0);
+            (inset(p, [v0, v1, v2], in_plane_error(p, size)), (u, v))
+        }
+    };
+    let point = origin + rel;
+    let mut ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+    if ng == DVec3::ZERO {
+        return None;
+    }
+    if ng.dot(dir) > 0.0 {
+        ng = -ng;
+    }
+    let mut n = ng;
+    // Per-corner normals, interpolated with the hit's barycentrics; the geometric normal
+    // alone decides the receiver's side (the offset).
+    if let Some([na, nb, nc]) = mesh.corner_normals(tri) {
+        let ns = (1.0 - u - v) * to_d(na) + u * to_d(nb) + v * to_d(nc);
+        let ns = ns.normalize_or_zero();
+        // Interpolated normals are oriented like the geometry; follow the flip, and fall
+        // back to the geometric normal where they disagree with it.
+        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        if ns != DVec3::ZERO {
+            n = ns;
+        }
+    }
+    let mag = v0.abs() + v1.abs() + v2.abs() + eye_d.abs();
+    let d = hit_offset(mag, rel, origin, ng, size);
+    let x = origin + snap_f32(rel + lift(rel, ng, dir, d));
+    let gloss = if mesh.specular.iter().any(|&k| k > 0.0) {
+        Gloss::mirror(n, -dir.normalize(), mesh.shininess as f64)
+    } else {
+        Gloss::NONE
+    };
+    Some(Surface {
+        receiver: Receiver {
+            x,
+            n,
+            key,
+            gloss,
+            geom: hit.geom_id,
+            prim: hit.prim_id,
+        },
+        point,
+        ng,
+        albedo: mesh.albedo_at(tri, u, v),
+        specular: mesh.specular,
+    })
 }
 
 #[cfg(test)]
