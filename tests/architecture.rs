@@ -26,7 +26,7 @@ fn modules(src: &Path) -> BTreeMap<String, String> {
                 if parts.last().is_some_and(|l| l == "mod" || l == "lib") {
                     parts.pop();
                 }
-                if parts == ["main"] {
+                if parts == ["main"] || parts.first().is_some_and(|p| p == "bin") {
                     continue; // the binary is another crate
                 }
                 out.insert(parts.join("::"), std::fs::read_to_string(&p).unwrap());

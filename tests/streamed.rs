@@ -121,3 +121,44 @@ fn streamed_equals_all_lights_at_once() {
         }
     }
 }
+
+#[test]
+fn an_analytic_pass_stops_when_asked_part_way() {
+    // One light, two batches of receivers: the flag turns true at its second poll, the first
+    // batch's (the first poll is the light's own, before its build), so a pass that polled
+    // only between lights would report every pair done; this one stops before any.
+    use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+    let mut scene = common::shipped("teapot-grid.toml", 96, 72);
+    scene.render.shadows = ShadowMode::Analytic;
+    let s = common::Setup::new(scene, 1);
+    let method = penumbra::shadows::Method::of_scene(&s.scene);
+    let run = |after: usize| {
+        let polls = AtomicUsize::new(0);
+        let done = AtomicU64::new(0);
+        let progress = |d: u64, _| {
+            done.fetch_max(d, Ordering::Relaxed);
+        };
+        let pass = PassOptions {
+            progress: &progress,
+            ..Default::default()
+        };
+        let cancelled = || polls.fetch_add(1, Ordering::Relaxed) >= after;
+        let r = penumbra::render::shadow_pass_cancellable(
+            &s.scene,
+            &s.prepared,
+            &s.receivers,
+            &method,
+            &pass,
+            &cancelled,
+        );
+        (r, done.load(Ordering::Relaxed))
+    };
+    let total = s.receivers.len() as u64;
+    assert!(total > 4096, "two batches at least");
+    let (r, done) = run(1);
+    assert!(matches!(r, Err(penumbra::render::RenderError::Cancelled)));
+    assert!(done < total, "stopped after {done} of {total} pairs");
+    let (r, done) = run(usize::MAX);
+    assert!(r.is_ok());
+    assert_eq!(done, total);
+}

@@ -188,8 +188,8 @@ pub struct RenderOptions<'a> {
     pub passes: bool,
     /// Stop early when this flag becomes true (another thread sets it, e.g. on Ctrl-C):
     /// the render then returns [`RenderError::Cancelled`]. It is polled before each tile,
-    /// between a tile's phases and between the batches of a sampled shadow pass; an
-    /// analytic shadow pass runs its tile to the end.
+    /// between a tile's phases, and within the shadow pass between batches of receivers
+    /// (analytic: 4,096 receivers of one light, and between lights; sampled: a batch).
     pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
@@ -266,50 +266,13 @@ pub fn render_region_with(
     let rows = ch as u64;
     let done_rows = std::sync::atomic::AtomicU64::new(0);
     progress(Stage::Primary, 0, rows);
-    let spp_us = spp as usize;
     for tile in tiles::plan(cw, ch, spp, max) {
         check()?;
         let t = Instant::now();
-        // The tile's pieces of crop rows, in image coordinates, and the spans traced for
-        // them (out to the full render's packet boundaries).
-        let wanted = primary::spans(crop, tile);
-        let traced: Vec<_> = wanted.iter().map(|s| s.aligned(w, spp)).collect();
-        let (all, all_lamps) = primary::trace_spans(
-            scene,
-            &prepared.embree,
-            &prepared.geom_mesh,
-            spp,
-            &traced,
-            &|i| {
-                if wanted[i].x1 == crop.x1 {
-                    let d = done_rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress(Stage::Primary, d, rows);
-                }
-            },
-        );
-        // The wanted samples alone, in crop order (all of them when nothing was added).
-        let (samples, lamps) = if wanted == traced {
-            (all, all_lamps)
-        } else {
-            let n: usize = wanted.iter().map(|s| (s.x1 - s.x0) as usize * spp_us).sum();
-            let (mut samples, mut lamps) = (Vec::with_capacity(n), Vec::with_capacity(n));
-            let mut at = 0;
-            for (s, a) in wanted.iter().zip(&traced) {
-                let from = at + (s.x0 - a.x0) as usize * spp_us;
-                let to = from + (s.x1 - s.x0) as usize * spp_us;
-                samples.extend_from_slice(&all[from..to]);
-                lamps.extend_from_slice(&all_lamps[from..to]);
-                at += (a.x1 - a.x0) as usize * spp_us;
-            }
-            (samples, lamps)
-        };
-        let g = GBuffer {
-            width: w,
-            height: h,
-            spp,
-            samples,
-            lamps,
-        };
+        let g = trace_tile(scene, &prepared, spp, crop, tile, &|| {
+            let d = done_rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(Stage::Primary, d, rows);
+        });
         timings.primary_s += t.elapsed().as_secs_f64();
         let (receivers, index) = g.receivers();
         let t = Instant::now();
@@ -353,6 +316,59 @@ pub fn render_region_with(
         passes,
         report,
     })
+}
+
+/// The primary pass of one tile of `crop`: its pieces of crop rows traced (out to the full
+/// render's packet boundaries, so that every ray meets Embree in the packet it meets in a
+/// whole frame) and the wanted samples kept, in crop order; `row_done` once per crop row
+/// ended.
+fn trace_tile(
+    scene: &Scene,
+    prepared: &Prepared,
+    spp: u32,
+    crop: Crop,
+    tile: std::ops::Range<usize>,
+    row_done: &(dyn Fn() + Sync),
+) -> GBuffer {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let spp_us = spp as usize;
+    let wanted = primary::spans(crop, tile);
+    let traced: Vec<_> = wanted.iter().map(|s| s.aligned(w, spp)).collect();
+    let (all, all_lamps) = primary::trace_spans(
+        scene,
+        &prepared.embree,
+        &prepared.geom_mesh,
+        spp,
+        &traced,
+        &|i| {
+            if wanted[i].x1 == crop.x1 {
+                row_done();
+            }
+        },
+    );
+    // The wanted samples alone, in crop order (all of them when nothing was added).
+    let (samples, lamps) = if wanted == traced {
+        (all, all_lamps)
+    } else {
+        let n: usize = wanted.iter().map(|s| (s.x1 - s.x0) as usize * spp_us).sum();
+        let (mut samples, mut lamps) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut at = 0;
+        for (s, a) in wanted.iter().zip(&traced) {
+            let from = at + (s.x0 - a.x0) as usize * spp_us;
+            let to = from + (s.x1 - s.x0) as usize * spp_us;
+            samples.extend_from_slice(&all[from..to]);
+            lamps.extend_from_slice(&all_lamps[from..to]);
+            at += (a.x1 - a.x0) as usize * spp_us;
+        }
+        (samples, lamps)
+    };
+    GBuffer {
+        width: w,
+        height: h,
+        spp,
+        samples,
+        lamps,
+    }
 }
 
 /// Refuses, before any work, values whose products overflow the frame's f32: a light whose

@@ -33,20 +33,30 @@ pub fn shadow_pass_with(
 }
 
 /// [`shadow_pass_with`], stopped with [`RenderError::Cancelled`] when `cancelled()` turns
-/// true: polled between the batches of a sampled pass (an analytic pass runs to its end).
+/// true: polled between batches of receivers (`PassOptions::cancel`), for either method.
 pub fn shadow_pass_cancellable(
     scene: &Scene,
     prepared: &Prepared,
     receivers: &[crate::shadows::Receiver],
     method: &Method,
     pass: &PassOptions,
-    cancelled: &dyn Fn() -> bool,
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<ShadowResult, RenderError> {
-    Ok(match method {
-        Method::None => analytic::irradiance(scene, receivers, None, pass)?,
-        Method::Analytic { selection, opts } => {
-            analytic::irradiance(scene, receivers, Some((*selection, opts)), pass)?
+    let pass = &PassOptions {
+        cancel: cancelled,
+        ..*pass
+    };
+    let analytic = |clipper| -> Result<ShadowResult, RenderError> {
+        let r = analytic::irradiance(scene, receivers, clipper, pass)?;
+        // A pass stopped part way is incomplete: dropped, never returned.
+        if cancelled() {
+            return Err(RenderError::Cancelled);
         }
+        Ok(r)
+    };
+    Ok(match method {
+        Method::None => analytic(None)?,
+        Method::Analytic { selection, opts } => analytic(Some((*selection, opts)))?,
         Method::Sampled { samples, sampling } => {
             let nl = scene.lights.len() as u64;
             let total = receivers.len() as u64 * nl;

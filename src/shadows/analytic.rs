@@ -65,6 +65,9 @@ pub fn irradiance(
             .collect()
     };
     for group in groups {
+        if (pass.cancel)() {
+            break;
+        }
         let t = Instant::now();
         let occ = match clipper {
             // The surfaces holding the light hide none of it (see `mounted`).
@@ -269,6 +272,9 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         let n = who.map_or(nr, |w| w.len());
         let kernel_at = self.pass.kernel_at;
         for b0 in (0..n).step_by(PROGRESS_BATCH) {
+            if (self.pass.cancel)() {
+                return;
+            }
             let b1 = (b0 + PROGRESS_BATCH).min(n);
             let (rs, kx, who, at, len) = match who {
                 None => (

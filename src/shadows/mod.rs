@@ -302,6 +302,10 @@ pub struct PassOptions<'a> {
     pub cell_budget_bytes: usize,
     /// Called with (receiver-light pairs done, pairs in all) as the pass advances.
     pub progress: &'a (dyn Fn(u64, u64) + Sync),
+    /// Polled between batches of receivers (and, analytic, between lights): once it returns
+    /// true the pass stops where it is and its result is incomplete, for the caller that
+    /// asked to discard (`render::shadow_pass_cancellable` returns `RenderError::Cancelled`).
+    pub cancel: &'a (dyn Fn() -> bool + Sync),
 }
 
 impl Default for PassOptions<'_> {
@@ -312,6 +316,7 @@ impl Default for PassOptions<'_> {
             split_timing: false,
             cell_budget_bytes: analytic::CELL_BUDGET_BYTES,
             progress: &|_, _| {},
+            cancel: &|| false,
         }
     }
 }
