@@ -435,6 +435,44 @@ def to_toml(
     return penumbra.to_toml(cam, lights, meshes, base_dir=base, **settings)
 
 
+def sequence(
+    path: str,
+    out_dir: str,
+    frames: Optional[Sequence[float]] = None,
+    camera: Optional[str] = None,
+    width: Optional[int] = None,
+    height: Optional[int] = None,
+    **settings: Any,
+) -> List[str]:
+    """A USD stage's frame range as a sequence of TOML scene files, one a frame, for
+    :func:`penumbra.farm.render` or ``penumbra farm-template``: ``out_dir/STEM.NNNN.toml``
+    (the frame's time code, rounded, four digits), written whole, each at its frame (see
+    :func:`to_toml`). ``frames`` default: every whole time code from the stage's start to
+    its end. Returns the paths in frame order."""
+    if frames is None:
+        Usd = _pxr()[0]
+        stage = Usd.Stage.Open(str(path))
+        if stage is None:
+            raise penumbra.PenumbraError(f"{path}: cannot open the USD stage: expected a readable stage")
+        lo, hi = stage.GetStartTimeCode(), stage.GetEndTimeCode()
+        frames = [float(f) for f in range(int(math.floor(lo)), int(math.floor(hi)) + 1)]
+    os.makedirs(out_dir, exist_ok=True)
+    stem = os.path.splitext(os.path.basename(str(path)))[0]
+    names = [f"{stem}.{int(round(f)):04d}.toml" for f in frames]
+    if len(set(names)) != len(names):
+        raise ValueError(f"frames={list(frames)!r}: expected time codes that round to distinct whole frames")
+    paths = []
+    for f, name in zip(frames, names):
+        out = os.path.join(out_dir, name)
+        text = to_toml(str(path), out, f, camera, width, height, **settings)
+        tmp = out + ".tmp"
+        with open(tmp, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, out)
+        paths.append(out)
+    return paths
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """``penumbra-usd2toml STAGE -o OUT.toml [--frame F] [--camera PATH] [--width W]
     [--height H]``: the stage as a TOML scene file."""

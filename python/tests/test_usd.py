@@ -212,6 +212,21 @@ def test_usd2toml_writes_a_scene_file_that_renders_the_same(room, tmp_path):
     assert r.returncode != 0
 
 
+def test_a_frame_range_is_a_sequence_of_scene_files(room, tmp_path):
+    # The stage's whole time codes (its range is 1 to 3), one scene file a frame, each the
+    # stage at its frame; the box moves, so the frames differ.
+    paths = penumbra.usd.sequence(room, str(tmp_path / "seq"), width=W)
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["room.0001.toml", "room.0002.toml", "room.0003.toml"]
+    imgs = [penumbra.render(penumbra.load(p)) for p in paths]
+    for f, img in zip((1, 2, 3), imgs):
+        assert np.array_equal(img, penumbra.render(penumbra.usd.load(room, frame=f, width=W)))
+    assert not np.array_equal(imgs[0], imgs[2])
+    # Chosen frames; two that round to the same frame number are refused.
+    assert len(penumbra.usd.sequence(room, str(tmp_path / "two"), frames=[1, 3], width=W)) == 2
+    with pytest.raises(ValueError):
+        penumbra.usd.sequence(room, str(tmp_path / "bad"), frames=[1.0, 1.2], width=W)
+
+
 def test_unsupported_prims_warn_once_each_by_path(tmp_path):
     write_png(tmp_path / "poster.png", np.zeros((2, 2, 3), dtype=np.uint8))
     stage = write_stage(tmp_path / "extra.usda", extra=True)
