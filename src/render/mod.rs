@@ -172,17 +172,20 @@ pub fn render_region(
 ) -> Result<(Frame, RenderReport), RenderError> {
     let opts = RenderOptions {
         limits: limits.clone(),
+        crop: Some(crop),
         ..Default::default()
     };
-    render_region_with(scene, method, spp, &opts, crop, progress).map(|r| (r.frame, r.report))
+    render_with(scene, method, spp, &opts, progress).map(|r| (r.frame, r.report))
 }
 
-/// What [`render_with`] does besides the image: its limits, the passes it keeps and the
-/// flag that stops it.
+/// What [`render_with`] does besides the image: its limits, the region it renders, the
+/// passes it keeps and the flag that stops it.
 #[derive(Clone, Debug, Default)]
 pub struct RenderOptions<'a> {
     /// How the render bounds its memory.
     pub limits: Limits,
+    /// The pixels rendered (None: the whole frame), as [`render_region`] renders them.
+    pub crop: Option<Crop>,
     /// Keep the per-pixel passes (AOVs, [`Passes`]) besides the image; the image is the
     /// same bit for bit either way.
     pub passes: bool,
@@ -204,9 +207,10 @@ pub struct Rendered {
     pub report: RenderReport,
 }
 
-/// The render of [`render_within`] with its options: the passes ([`Passes`]: irradiance
-/// and visible fraction per light, position, normal, albedo, coverage) computed from the
-/// same primary and shadow passes as the image, and a cancel flag.
+/// The render of [`render_within`] with its options: the region ([`render_region`]), the
+/// passes ([`Passes`]: irradiance and visible fraction per light, position, normal, albedo,
+/// coverage; the crop's) computed from the same primary and shadow passes as the image,
+/// and a cancel flag.
 pub fn render_with(
     scene: &Scene,
     method: &Method,
@@ -214,19 +218,9 @@ pub fn render_with(
     opts: &RenderOptions,
     progress: &(dyn Fn(Stage, u64, u64) + Sync),
 ) -> Result<Rendered, RenderError> {
-    let full = Crop::full(scene.camera.width, scene.camera.height);
-    render_region_with(scene, method, spp, opts, full, progress)
-}
-
-/// [`render_region`] with the options of [`render_with`] (the passes are the crop's).
-pub fn render_region_with(
-    scene: &Scene,
-    method: &Method,
-    spp: u32,
-    opts: &RenderOptions,
-    crop: Crop,
-    progress: &(dyn Fn(Stage, u64, u64) + Sync),
-) -> Result<Rendered, RenderError> {
+    let crop = opts
+        .crop
+        .unwrap_or_else(|| Crop::full(scene.camera.width, scene.camera.height));
     let limits = &opts.limits;
     let cancelled = || {
         opts.cancel

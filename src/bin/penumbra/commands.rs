@@ -159,6 +159,7 @@ pub(crate) fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     };
     let opts = render::RenderOptions {
         limits,
+        crop,
         passes: !aovs.is_empty(),
         cancel: None,
     };
@@ -168,24 +169,17 @@ pub(crate) fn run_render(a: RenderArgs) -> anyhow::Result<()> {
         frame,
         passes,
         mut report,
-    } = render::render_region_with(
-        &sc,
-        &method,
-        sc.render.spp,
-        &opts,
-        crop.unwrap_or(render::Crop::full(w, h)),
-        &|stage, done, total| {
-            if let Ok(mut cur) = stage_now.lock() {
-                if *cur != Some(stage) {
-                    *cur = Some(stage);
-                    bar.set_message(stage.describe());
-                    bar.set_length(total);
-                    bar.set_position(0);
-                }
-                bar.set_position(done.max(bar.position()));
+    } = render::render_with(&sc, &method, sc.render.spp, &opts, &|stage, done, total| {
+        if let Ok(mut cur) = stage_now.lock() {
+            if *cur != Some(stage) {
+                *cur = Some(stage);
+                bar.set_message(stage.describe());
+                bar.set_length(total);
+                bar.set_position(0);
             }
-        },
-    )?;
+            bar.set_position(done.max(bar.position()));
+        }
+    })?;
     bar.finish_and_clear();
     let t = Instant::now();
     let placement = crop.map(|crop| render::Placement {
