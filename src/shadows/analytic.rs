@@ -69,14 +69,12 @@ pub fn irradiance(
             break;
         }
         let t = Instant::now();
-        let occ = match clipper {
-            // The surfaces holding the light hide none of it (see `mounted`).
-            Some(_) => super::mounted::without_holders(
-                occluders_for(scene, &group.union, receivers),
-                &group.union,
-            ),
+        // The surfaces holding the light hide none of it (see `mounted`).
+        let gather = |l: &LinearLight| match clipper {
+            Some(_) => super::mounted::without_holders(occluders_for(scene, l, receivers), l),
             None => Occluders::default(),
         };
+        let occ = gather(&group.union);
         let members: Vec<&LinearLight> = group.members.iter().map(|&i| &lights[i]).collect();
         if members.len() > 1 && !super::mounted::same_holders(&occ, &group.union, &members) {
             // A face holds one light of the row and not the row: light by light.
@@ -84,11 +82,7 @@ pub fn irradiance(
             for &i in &group.members {
                 let single = LightGroup::single(i, &lights[i]);
                 let t = Instant::now();
-                let occ = super::mounted::without_holders(
-                    occluders_for(scene, &lights[i], receivers),
-                    &lights[i],
-                );
-                acc.group(scene, receivers, clipper, &single, occ, t)?;
+                acc.group(scene, receivers, clipper, &single, gather(&lights[i]), t)?;
             }
             continue;
         }
@@ -402,9 +396,14 @@ impl Integrate<'_> {
                 visible.push([0.0, 1.0]);
             }
         }
+        // Evaluated at `kernel_at` where given (a copy only then).
+        let at;
         let r = match self.to.kernel_at {
-            Some(kx) => Receiver { x: kx[ri], ..*r },
-            None => *r,
+            Some(kx) => {
+                at = Receiver { x: kx[ri], ..*r };
+                &at
+            }
+            None => r,
         };
         let single = self.members.len() == 1;
         for (m, (o, mem)) in out.iter_mut().zip(self.members).enumerate() {
@@ -414,7 +413,7 @@ impl Integrate<'_> {
                 self.group.restrict(m, visible, part);
                 part
             };
-            let (e, sp) = evaluate(mem.light, &mem.geom, &r, ivs);
+            let (e, sp) = evaluate(mem.light, &mem.geom, r, ivs);
             *o = [e, sp, ivs.iter().map(|iv| iv[1] - iv[0]).sum()];
             if let Some(keep) = keep.as_deref_mut() {
                 keep(m, ivs);
