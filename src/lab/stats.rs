@@ -109,7 +109,7 @@ impl Run {
     pub fn label(&self) -> String {
         let (n, m, g) = (self.opts.rob.sectors, self.opts.rob.bands, self.opts.grid);
         match self.selection {
-            Selection::Rob => format!("{n}x{m}"),
+            Selection::Rob | Selection::Events => format!("{n}x{m}"),
             Selection::LightBuffer => format!("{n}"),
             Selection::Grid => format!("{g}^3"),
             Selection::Combined => format!("{n}+{g}^3"),
@@ -128,7 +128,7 @@ impl Run {
         let (n, m, g) = (self.opts.rob.sectors, self.opts.rob.bands, self.opts.grid);
         let bad = |what: String| Err(StatsError::Spec(what));
         match self.selection {
-            Selection::Rob => {
+            Selection::Rob | Selection::Events => {
                 if limits::count(n, MAX_SECTORS_OR_BANDS).is_err()
                     || limits::count(m, MAX_SECTORS_OR_BANDS).is_err()
                 {
@@ -187,6 +187,13 @@ pub fn default_sweep(a: Selection) -> Vec<Run> {
             .map(|(n, g)| Run::combined(n, g))
             .to_vec(),
         Selection::Brute => vec![Run::brute()],
+        Selection::Events => default_sweep(Selection::Rob)
+            .into_iter()
+            .map(|r| Run {
+                selection: Selection::Events,
+                ..r
+            })
+            .collect(),
     }
 }
 
@@ -220,6 +227,10 @@ fn parse_one(a: Selection, s: &str) -> Result<Run, StatsError> {
             })?;
             Run::rob(count(n, "sectors")?, count(m, "bands")?)
         }
+        Selection::Events => Run {
+            selection: Selection::Events,
+            ..parse_one(Selection::Rob, s)?
+        },
         Selection::LightBuffer => Run::light_buffer(count(s, "sectors")?),
         Selection::Grid => Run::grid(grid_count(s)?),
         Selection::Combined => {

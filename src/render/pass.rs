@@ -42,8 +42,13 @@ pub fn shadow_pass_cancellable(
     pass: &PassOptions,
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<ShadowResult, RenderError> {
+    let rays = sampled::EmbreeOcclusion {
+        scene: prepared.shadow_scene(),
+        origin: scene.origin,
+    };
     let pass = &PassOptions {
         cancel: cancelled,
+        occlusion: pass.occlusion.or(Some(&rays)),
         ..*pass
     };
     let analytic = |clipper| -> Result<ShadowResult, RenderError> {

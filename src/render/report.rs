@@ -58,7 +58,19 @@ impl RenderReport {
             t.load_s, t.embree_s, t.primary_s, t.shadow_build_s, t.shadows_s, t.shading_s, t.write_s
         );
         let c = &self.shadows.counters;
-        if c.receivers > 0 {
+        if c.rays > 0 || c.fallbacks > 0 {
+            // The events method (`rob::events`): its counters say what its walk found.
+            let pairs = (c.receivers + c.fallbacks).max(1) as f64;
+            s += &format!(
+                "  per pixel: edge entries tested {:.2}, edges crossing the light plane {:.2}, events {:.2}; occlusion rays {:.2} a receiver and light; fallbacks to the triangle path {} ({:.4}% of receiver-light pairs)\n",
+                c.tested as f64 / px,
+                c.passed as f64 / px,
+                c.events as f64 / px,
+                c.rays as f64 / pairs,
+                c.fallbacks,
+                100.0 * c.fallbacks as f64 / pairs
+            );
+        } else if c.receivers > 0 {
             s += &format!(
                 "  per pixel: spans tested {:.2}, passed the five formulas {:.2}, hid part of the light {:.2}, met the light triangle {:.2}\n",
                 c.tested as f64 / px,

@@ -6,9 +6,11 @@
 //! - `pieces`: the preconversion of triangles into trapezia and their bounds (3.3.3);
 //! - `cells`: the storage, sections and cells holding each span's five bounds (3.3.1, 3.3.2);
 //! - `scan_conversion`: the build, the cylindrical scan-conversion (3.3.4);
-//! - `shadowing`: the query, the shadowing algorithm with its five formulas (3.3.5).
+//! - `shadowing`: the query, the shadowing algorithm with its five formulas (3.3.5);
+//! - `events`: silhouette events on a buffer over the mesh edges (not in the paper).
 
 pub mod cells;
+pub mod events;
 pub mod pieces;
 pub mod scan_conversion;
 pub mod shadowing;

@@ -156,6 +156,48 @@ pub fn decompose(t: &[DVec3; 3], tri: u32, out: &mut Vec<Piece>) -> AxisContact 
     contact
 }
 
+/// Cuts segment `s` (frame coordinates; a mesh edge for `rob::events`) into pieces whose
+/// two bounding edges are the segment itself, so that the light plane at any theta inside
+/// a piece meets it in one point. A segment whose projection passes through the axis is cut
+/// there into its two halves, each in one half-plane through the axis (zero width in
+/// theta, kept: the exact crossing test at query time decides). A segment on the axis
+/// itself has no piece: only an edge-on face (dropped) could hold it. Returns the contact
+/// of the segment's line with the axis only as `AxisContact::None` (the events' own axis
+/// cases are found from the faces).
+pub fn decompose_segment(s: &[DVec3; 2], id: u32, out: &mut Vec<Piece>) -> AxisContact {
+    let [u, v] = *s;
+    let on = |p: DVec3| p.x == 0.0 && p.y == 0.0;
+    let zero_width = |out: &mut Vec<Piece>, e: [DVec3; 2], off: DVec3| {
+        let t = theta_of(off.x, off.y);
+        push_piece(out, e, e, t, t, id, true);
+    };
+    match (on(u), on(v)) {
+        (true, true) => {}
+        (true, false) => zero_width(out, [u, v], v),
+        (false, true) => zero_width(out, [u, v], u),
+        (false, false) => {
+            let c = cross2(u, v);
+            if c != 0.0 {
+                let (tu, tv) = (theta_of(u.x, u.y), theta_of(v.x, v.y));
+                let d = wrap(tv - tu);
+                let (lo, hi) = if d >= 0.0 { (tu, tu + d) } else { (tu + d, tu) };
+                push_piece(out, [u, v], [u, v], lo, hi, id, true);
+            } else if u.x * v.x + u.y * v.y > 0.0 {
+                // Radial: one half-plane.
+                zero_width(out, [u, v], u);
+            } else {
+                // Through the axis line: split where its projection meets the origin.
+                let d = v - u;
+                let t = (-(u.x * d.x + u.y * d.y) / (d.x * d.x + d.y * d.y)).clamp(0.0, 1.0);
+                let o = DVec3::new(0.0, 0.0, u.z + t * d.z);
+                zero_width(out, [u, o], u);
+                zero_width(out, [o, v], v);
+            }
+        }
+    }
+    AxisContact::None
+}
+
 /// Bounds of a piece restricted to theta in [t0, t1]: r_min and the haversines
 /// `hav(phi_max)` and `hav(psi_max)` (`(1 - cos) / 2`, see `visibility::frame`), exact up to
 /// rounding (the caller rounds them outward).

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 use super::cells::{
     bands_of_span, cell_index, CellArrays, Entry, PieceStore, Rob, Span, SpanPlan, ENTRY_BYTES,
 };
-use super::pieces::{decompose, span_bounds_dir, Piece};
+use super::pieces::{decompose, decompose_segment, span_bounds_dir, Piece};
 use crate::light::LinearLight;
 use crate::visibility::axis::AxisContact;
 use crate::visibility::frame::{hav_phi, sector_of, theta_of, LightFrame};
@@ -172,14 +172,46 @@ impl SpanPlan {
         filter: Option<&[DVec3]>,
     ) -> SpanPlan {
         let start = Instant::now();
-        let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
         let frame = LightFrame::new(light);
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
         let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
         let triangles = occ.len();
         drop(cull);
         drop(occ);
+        let mut plan = Self::from_items(frame, opts, &tris, decompose, filter);
+        plan.stats.triangles = triangles;
+        plan.stats.culled = culled;
+        plan.stats.build_s = start.elapsed().as_secs_f64();
+        plan
+    }
 
+    /// The plan over segments already in `frame` (the mesh edges of `rob::events`): each
+    /// segment cut as a piece whose two bounding edges are the segment itself
+    /// (`pieces::decompose_segment`), its spans and cells made as a triangle's are, so that
+    /// a receiver's walk yields the segments that can cross its light triangle.
+    pub fn of_segments(
+        frame: LightFrame,
+        segments: &[[DVec3; 2]],
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
+        let start = Instant::now();
+        let mut plan = Self::from_items(frame, opts, segments, decompose_segment, filter);
+        plan.stats.build_s = start.elapsed().as_secs_f64();
+        plan
+    }
+
+    /// The scan of `items` (frame triangles or segments) cut into pieces by `cut`: the
+    /// receiver filter, the parallel scan-conversion, the spans gathered and sorted, and
+    /// each cell's entry count. The statistics' triangle counts are the caller's to fill.
+    fn from_items<T: Sync>(
+        frame: LightFrame,
+        opts: &RobOptions,
+        items: &[T],
+        cut: fn(&T, u32, &mut Vec<Piece>) -> AxisContact,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
+        let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
         let r_max = filter.map(|rs| receiver_reach(&frame, rs, n, m));
         let scan = Scan {
             n,
@@ -194,10 +226,10 @@ impl SpanPlan {
         };
         // In parallel over fixed chunks of triangles so that piece numbering (and so the
         // output) does not depend on the thread count.
-        let parts: Vec<Part> = tris
+        let parts: Vec<Part> = items
             .par_chunks(CHUNK)
             .enumerate()
-            .map(|(ci, chunk)| scan.chunk(ci, chunk))
+            .map(|(ci, chunk)| scan.chunk(ci, chunk, cut))
             .collect();
         let g = gather(parts);
         let mut spans = g.spans;
@@ -216,8 +248,8 @@ impl SpanPlan {
         let entries: u64 = counts.iter().map(|&c| c as u64).sum();
         let cells_filled = counts.iter().filter(|&&c| c > 0).count();
         let stats = BuildStats {
-            triangles,
-            culled,
+            triangles: items.len(),
+            culled: 0,
             edge_on: g.edge_on,
             pieces: g.decomposed,
             spans: spans.len(),
@@ -241,7 +273,6 @@ impl SpanPlan {
             stats,
         };
         plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
-        plan.stats.build_s = start.elapsed().as_secs_f64();
         plan
     }
 
@@ -469,7 +500,12 @@ impl Scan<'_> {
 
     /// Chunk `ci` of the triangles: its pieces (section 3.3.3), their spans, and only the
     /// pieces some span refers to.
-    fn chunk(&self, ci: usize, chunk: &[[DVec3; 3]]) -> Part {
+    fn chunk<T>(
+        &self,
+        ci: usize,
+        chunk: &[T],
+        cut: fn(&T, u32, &mut Vec<Piece>) -> AxisContact,
+    ) -> Part {
         let mut part = Part {
             pieces: Vec::with_capacity(chunk.len() * 2),
             decomposed: 0,
@@ -478,7 +514,7 @@ impl Scan<'_> {
             edge_on: 0,
         };
         for (k, t) in chunk.iter().enumerate() {
-            match decompose(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
+            match cut(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
                 AxisContact::EdgeOn => part.edge_on += 1,
                 AxisContact::At(z) => part.axis.push(z),
                 AxisContact::None => {}

@@ -111,7 +111,12 @@ impl Rob {
     /// `tested`, and calls `f` on the piece of each entry that passes formulas (2)-(5)
     /// (`Formulas`); `f` returns false to stop the walk.
     #[inline]
-    fn for_each_candidate(&self, cyl: &Cyl, tested: &mut u64, mut f: impl FnMut(u32) -> bool) {
+    pub(super) fn for_each_candidate(
+        &self,
+        cyl: &Cyl,
+        tested: &mut u64,
+        mut f: impl FnMut(u32) -> bool,
+    ) {
         // A point of a sector this range does not hold has no cell here (the caller
         // queries only points of the range, see `SpanPlan::sector_of`).
         let Some(cell) = (cell_index(cyl.theta, cyl.hav_phi, self.n, self.m) as usize)

@@ -14,6 +14,7 @@ use super::groups::{collinear_groups, LightGroup};
 use super::{PassOptions, Receiver, Selection, SelectionOptions, ShadowResult, ShadowStats};
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
+use crate::rob::events::EventClipper;
 use crate::rob::{Rob, SpanPlan, ENTRY_BYTES};
 use crate::scene::{Mesh, Scene};
 use crate::specular::SpecularKernel;
@@ -172,7 +173,28 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                     return Ok(());
                 }
                 let mut build_s = t.elapsed().as_secs_f64();
-                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s);
+                let wrap = |rob: Rob| -> Box<dyn VisibleSet> { Box::new(rob) };
+                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s, &wrap);
+                b.build_s = build_s;
+                self.build_s += build_s;
+                Some(b)
+            }
+            Selection::Events => {
+                // Never skipped for an empty edge buffer: a face wider than every light
+                // triangle hides without an edge inside one.
+                let filter = Rob::filters(&occ, self.nr).then(|| {
+                    self.points
+                        .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
+                        .as_slice()
+                });
+                let (plan, shared) = crate::rob::events::plan(light, &occ, &opts.rob, filter);
+                drop(occ);
+                let rays = self.pass.occlusion;
+                let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
+                    Box::new(EventClipper::new(rob, shared.clone(), rays))
+                };
+                let mut build_s = t.elapsed().as_secs_f64();
+                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s, &wrap);
                 b.build_s = build_s;
                 self.build_s += build_s;
                 Some(b)
@@ -204,13 +226,14 @@ impl<'p, 'a> Accumulator<'p, 'a> {
     /// Lays out the plan's cells a range of sectors at a time (within the pass's cell
     /// budget), each range queried by the receivers that read it; adds the layout time to
     /// `build_s` and returns the build's statistics (the most bytes held at once).
-    fn query_plan(
+    fn query_plan<'w>(
         &mut self,
         receivers: &[Receiver],
         group: &LightGroup,
         members: &[Member],
         plan: &SpanPlan,
         build_s: &mut f64,
+        wrap: &dyn Fn(Rob) -> Box<dyn VisibleSet + 'w>,
     ) -> BuildStats {
         let ranges = plan.ranges(self.pass.cell_budget_bytes / ENTRY_BYTES);
         // Receivers by the range of the sector they read, in receiver order; a point on the
@@ -240,8 +263,9 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             let rob = plan.cells(range.clone());
             *build_s += t.elapsed().as_secs_f64();
             held = held.max(rob.stats().bytes);
+            let clipper = wrap(rob);
             let who = (ranges.len() > 1).then_some(who.as_slice());
-            self.query(receivers, group, members, Some(&rob), who);
+            self.query(receivers, group, members, Some(clipper.as_ref()), who);
         }
         let mut b = plan.stats().clone();
         b.bytes = held;
@@ -390,7 +414,7 @@ impl Integrate<'_> {
     ) {
         let r = &self.to.receivers[ri];
         match self.clipper {
-            Some(v) => v.visible_coherent(r.x, visible, c, hint),
+            Some(v) => v.visible_from(r.x, Some(r.n), (r.geom, r.prim), visible, c, hint),
             None => {
                 visible.clear();
                 visible.push([0.0, 1.0]);
@@ -617,6 +641,7 @@ pub fn build_clipper(
         Selection::Grid => Box::new(Grid::build(light, occ, g)?),
         Selection::Combined => Box::new(Combined::build(light, occ, n, g)?),
         Selection::Brute => Box::new(Brute::new(light, occ)),
+        Selection::Events => Box::new(EventClipper::build(light, occ, &opts.rob)),
     }))
 }
 

@@ -64,16 +64,20 @@ pub enum Selection {
     Combined,
     /// Every triangle, no structure.
     Brute,
+    /// Silhouette events on a ray-oriented buffer over the mesh edges, one occlusion ray
+    /// deciding the visible level (`rob::events`).
+    Events,
 }
 
 impl Selection {
     /// Every method, in report order.
-    pub const ALL: [Selection; 5] = [
+    pub const ALL: [Selection; 6] = [
         Selection::Rob,
         Selection::LightBuffer,
         Selection::Grid,
         Selection::Combined,
         Selection::Brute,
+        Selection::Events,
     ];
 
     /// The name used on the command line and in reports.
@@ -84,6 +88,7 @@ impl Selection {
             Selection::Grid => "grid",
             Selection::Combined => "combined",
             Selection::Brute => "brute",
+            Selection::Events => "events",
         }
     }
 }
@@ -97,7 +102,7 @@ impl std::str::FromStr for Selection {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| {
-                format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined or brute")
+                format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined, brute or events")
             })
     }
 }
@@ -228,6 +233,12 @@ impl Method {
                         opts.rob.sectors, opts.grid
                     ),
                     Selection::Brute => "every triangle, no structure".to_string(),
+                    Selection::Events => format!(
+                        "silhouette events on an edge buffer, {} x {} cells, back-face culling {}",
+                        opts.rob.sectors,
+                        opts.rob.bands,
+                        if opts.rob.cull { "on" } else { "off" }
+                    ),
                 };
                 format!("analytic shadows (exact visible intervals; {structure})")
             }
@@ -306,6 +317,10 @@ pub struct PassOptions<'a> {
     /// true the pass stops where it is and its result is incomplete, for the caller that
     /// asked to discard (`render::shadow_pass_cancellable` returns `RenderError::Cancelled`).
     pub cancel: &'a (dyn Fn() -> bool + Sync),
+    /// The occlusion ray of the events method (`Selection::Events`): Embree's in a render
+    /// (`sampled::EmbreeOcclusion`); None, the exact segment test against the light's
+    /// occluders (for probes and tests: a cost linear in the triangles).
+    pub occlusion: Option<&'a dyn crate::visibility::Occlusion>,
 }
 
 impl Default for PassOptions<'_> {
@@ -317,6 +332,7 @@ impl Default for PassOptions<'_> {
             cell_budget_bytes: analytic::CELL_BUDGET_BYTES,
             progress: &|_, _| {},
             cancel: &|| false,
+            occlusion: None,
         }
     }
 }

@@ -184,6 +184,28 @@ pub fn irradiance_at(
     }
 }
 
+/// Embree's occlusion ray as the events method's (`visibility::Occlusion`): the ray the
+/// sampled method casts, from the receiver to the light point ending `SHADOW_EPSILON`
+/// short, the receiver's own triangle excluded. One ray a call (a stream of one: the
+/// events method casts one or two per receiver and light).
+pub struct EmbreeOcclusion<'s> {
+    /// The scene the sampled shadow rays are cast in (`Prepared::shadow_scene`).
+    pub scene: &'s EmbreeScene,
+    /// The world position Embree's vertices are relative to (`Scene::origin`).
+    pub origin: DVec3,
+}
+
+impl crate::visibility::Occlusion for EmbreeOcclusion<'_> {
+    fn occluded(&self, from: DVec3, to: DVec3, own: (u32, u32)) -> Option<bool> {
+        let org = (from - self.origin).as_vec3().to_array();
+        let dir = (to - from).as_vec3().to_array();
+        let ray = ShadowRay::try_new(org, dir, 0.0, 1.0 - SHADOW_EPSILON).ok()?;
+        let mut rays = [ray.excluding(self.scene.triangle_key(own.0, own.1))];
+        self.scene.occluded_stream_excluding(&mut rays, false);
+        Some(rays[0].is_occluded())
+    }
+}
+
 /// Distance h from x to the light's line (the tube profile's sin(alpha) = h / d), computed
 /// relative to the light's centre as the closed forms do.
 #[inline]

@@ -53,6 +53,19 @@ impl Brute {
         Brute(FrameTriangles::new(light, occ))
     }
 
+    /// Prepares triangles already in `frame` (edge-on ones dropped).
+    pub fn of_frame(frame: LightFrame, tris: Vec<[DVec3; 3]>) -> Brute {
+        let offered = tris.len();
+        let (tris, axis_hits, edge_on) = drop_edge_on(tris);
+        Brute(FrameTriangles {
+            frame,
+            tris,
+            axis_hits,
+            offered,
+            edge_on,
+        })
+    }
+
     /// Number of triangles it clips against (edge-on ones excluded).
     pub fn triangle_count(&self) -> usize {
         self.0.tris.len()
@@ -73,6 +86,26 @@ impl Brute {
             }
         }
         to_light_parameter(out);
+    }
+}
+
+/// The exact segment test against one light's occluders (`Occlusion` where no Embree
+/// scene is at hand: probes, tests): the open segment against every frame triangle, edge-on
+/// ones excepted as the clippers except them. O(triangles) a ray.
+pub struct SegmentTest<'t> {
+    pub frame: LightFrame,
+    pub tris: &'t [[DVec3; 3]],
+}
+
+impl super::Occlusion for SegmentTest<'_> {
+    fn occluded(&self, from: DVec3, to: DVec3, _own: (u32, u32)) -> Option<bool> {
+        let (p, q) = (self.frame.to_frame(from), self.frame.to_frame(to));
+        Some(self.tris.iter().any(|t| {
+            !matches!(
+                super::axis::axis_contact(t),
+                super::axis::AxisContact::EdgeOn
+            ) && super::occluders::segment_hits_triangle(p, q, t)
+        }))
     }
 }
 

@@ -58,6 +58,15 @@ pub struct QueryCounters {
     /// triangle"), whether or not that part of the light was still visible. Counted up to
     /// the point where the light is fully hidden and the query stops.
     pub clipped: u64,
+    /// Silhouette events (`rob::events`): edges whose faces' steps do not cancel, met inside
+    /// the light triangle, and faces the light pierces there.
+    pub events: u64,
+    /// Occlusion rays the events method cast (one per receiver whose light is not wholly
+    /// below its horizon, one more for its self-check where the light has two levels).
+    pub rays: u64,
+    /// Receivers the events method handed to the exact triangle path: a degenerate
+    /// configuration (an edge on the light, a face seen edge-on) or a failed self-check.
+    pub fallbacks: u64,
 }
 
 impl std::ops::AddAssign for QueryCounters {
@@ -67,5 +76,8 @@ impl std::ops::AddAssign for QueryCounters {
         self.passed += o.passed;
         self.hid += o.hid;
         self.clipped += o.clipped;
+        self.events += o.events;
+        self.rays += o.rays;
+        self.fallbacks += o.fallbacks;
     }
 }

@@ -25,7 +25,7 @@ pub mod intervals;
 pub mod light_plane;
 pub mod occluders;
 
-pub use brute::Brute;
+pub use brute::{Brute, SegmentTest};
 pub use counters::{BuildStats, QueryCounters};
 pub use frame::LightFrame;
 pub use light_plane::LightPlane;
@@ -56,6 +56,23 @@ pub trait VisibleSet: Sync {
         self.visible(x, out, counters)
     }
 
+    /// `visible_coherent` for a receiver on a surface: `n` its unit normal (the horizon
+    /// clip keeps the light above it, so the visible set may be answered there only: the
+    /// integrals clip the rest away) and `own` the Embree (geometry, primitive) of its
+    /// triangle, which a method that casts rays excludes as the sampled rays do. A method
+    /// that needs neither answers as `visible_coherent`.
+    fn visible_from(
+        &self,
+        x: DVec3,
+        _n: Option<DVec3>,
+        _own: (u32, u32),
+        out: &mut Vec<[f64; 2]>,
+        counters: &mut QueryCounters,
+        hint: &mut Vec<u32>,
+    ) {
+        self.visible_coherent(x, out, counters, hint)
+    }
+
     /// What building the structure took.
     fn build_stats(&self) -> BuildStats;
 
@@ -66,6 +83,18 @@ pub trait VisibleSet: Sync {
     /// selected for x (no default, so that no structure's selection-only pass silently does
     /// nothing). Brute force has no selection step: it selects every triangle, without work.
     fn select_only(&self, x: DVec3) -> usize;
+}
+
+/// Whether the open segment between two world points is blocked: the one ray a method may
+/// cast (`rob::events` decides with it which level of its depth steps is the visible one).
+/// Embree's occlusion ray in a render (`shadows::sampled::EmbreeOcclusion`), the exact
+/// segment test against a light's occluders elsewhere (`brute::SegmentTest`).
+pub trait Occlusion: Sync {
+    /// True when the segment from `from` to `to` meets an occluder, the triangle `own`
+    /// (Embree geometry, primitive) excepted, and ending short of `to` as the sampled
+    /// shadow rays do (so a surface holding the light does not count).
+    /// None where the ray cannot be cast (a non-finite direction).
+    fn occluded(&self, from: DVec3, to: DVec3, own: (u32, u32)) -> Option<bool>;
 }
 
 impl VisibleSet for Brute {

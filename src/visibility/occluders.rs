@@ -183,7 +183,7 @@ fn solid_angle(t: &[DVec3; 3], p: DVec3) -> f64 {
 }
 
 /// Whether the closed segment p-q meets triangle t (Moller-Trumbore in f64).
-fn segment_hits_triangle(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool {
+pub(crate) fn segment_hits_triangle(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool {
     let d = q - p;
     let e1 = t[1] - t[0];
     let e2 = t[2] - t[0];

@@ -1,0 +1,557 @@
+//! Silhouette events on the buffer: the visible light of a receiver from the mesh edges
+//! that change the depth along the light, found by the ray-oriented buffer, instead of
+//! from every triangle that meets the light triangle (soft shadow volumes for ray tracing,
+//! Laine et al. 2005, applied to a segment; docs/design.md, "Silhouette events").
+//!
+//! Frame: the light's (`visibility::frame`), light from z = -1 to z = +1. For a receiver P,
+//! the depth d(z) is the number of occluder faces that the open segment from P to the light
+//! point (0, 0, z) crosses; the light is visible where d = 0. As z moves up the light, d
+//! changes only where the segment sweeps over a mesh edge inside the light triangle, or
+//! where the light itself passes through a face:
+//! - an edge e = (u, v) crossing the triangle at a point projecting to z_e gives, for each
+//!   face on it, +1 when the face lies on the side of the plane (P, u, v) that the segment
+//!   enters above z_e (the side of +z), -1 otherwise. Two faces on opposite sides cancel
+//!   (not a silhouette from P); on the same side they give +-2 (a silhouette); a boundary
+//!   edge +-1; a non-manifold edge the sum. Computed from the edge's own ends and the faces'
+//!   opposite vertices, so the two faces of an edge see one and the same event;
+//! - a face the light crosses strictly inside at z_f gives +1 above z_f when P and the light
+//!   above z_f are on opposite sides of its plane, -1 otherwise.
+//!
+//! Summing the steps from the lower end gives S(z) = d(z) - d(lower end). Since d >= 0 and
+//! the light is visible exactly where d = 0, the visible set is {S = min S} when any light
+//! is visible, and empty otherwise: one occlusion ray to the middle of the widest interval
+//! of the lowest level decides (`visibility::Occlusion`: Embree in a render, the exact
+//! segment test elsewhere). A second ray to the middle of the widest interval of another
+//! level must find it blocked (the self-check); a receiver that fails it, or meets a
+//! degenerate configuration (an edge through the light, a face seen edge-on, the light
+//! meeting a face's edge or vertex), takes the exact triangle path (`visibility::Brute`),
+//! and `QueryCounters::fallbacks` counts it.
+//!
+//! Which edges: faces are welded by their exact vertex coordinates; edges between two
+//! faces of one plane with the faces on either side never are silhouettes and are left
+//! out; edge-on faces (whose plane holds the axis) cast no shadow by the convention of
+//! `visibility::axis`, and degenerate faces (zero area) none by the same measure-zero
+//! argument, so neither takes part. The buffer over the remaining edges is the triangle
+//! buffer's scan-conversion over segments (`SpanPlan::of_segments`): its five formulas
+//! admit every edge that can cross a receiver's light triangle.
+
+use std::cell::RefCell;
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::cells::{Rob, SpanPlan};
+use super::scan_conversion::RobOptions;
+use crate::light::LinearLight;
+use crate::visibility::axis::{classify, AxisContact, Contact};
+use crate::visibility::frame::{to_light_parameter, Cyl, LightFrame};
+use crate::visibility::{
+    Brute, BuildStats, LightPlane, Occluders, Occlusion, QueryCounters, SegmentTest, VisibleSet,
+};
+
+/// Relative size below which a face's area, or the dihedral deviation between two faces
+/// of an edge, counts as zero: a face (or a fold) that thin hides at most a sliver of the
+/// light of relative size ~1e-12 from any receiver, below the 1e-9 to which the tests hold
+/// the visible intervals, and deciding it exactly would need exact predicates on the
+/// rotated coordinates.
+const FLAT: f64 = 1e-12;
+
+/// An orientation n . (w - P) within this fraction of |u - P| |v - P| |w - P| is not
+/// trusted to give its sign: the f64 evaluation errs by a few ulps of that product (16
+/// ulps covers the cross product, the dot and the differences).
+const ORIENT_TOL: f64 = 16.0 * f64::EPSILON;
+
+/// An edge crossing the light plane within this many ulps of its coordinates from the
+/// axis meets the light itself (or nearly): which side of the light it passes is not
+/// decided by its rounded crossing point.
+const AXIS_TOL: f64 = 64.0 * f64::EPSILON;
+
+/// A crossing point closer to the receiver than this fraction of the receiver's distance
+/// from the axis projects onto the light with an error that rounding can make large; such
+/// a receiver is answered by the triangle path (the horizon clip keeps a receiver's own
+/// surface out of its light triangle, so this is an edge passing through the receiver).
+const NEAR_P: f64 = 1e-7;
+
+/// The (geometry, primitive) of a point on no triangle (`embree::NO_EXCLUSION`).
+pub const NO_TRIANGLE: u32 = u32::MAX;
+
+/// A face the light's axis crosses strictly inside, at height z, with its (unnormalised)
+/// normal.
+#[derive(Clone, Copy, Debug)]
+struct Pierce {
+    z: f64,
+    normal: DVec3,
+}
+
+/// The mesh edges of one light's occluders that can carry an event, with their faces'
+/// opposite vertices, and the faces the light's axis meets.
+#[derive(Debug, Default)]
+pub struct EdgeSet {
+    /// Edge ends (frame), indexed by edge id (the pieces' `tri`).
+    pub segments: Vec<[DVec3; 2]>,
+    /// The opposite vertices of the faces on edge e: `opp[opp_start[e]..opp_start[e + 1]]`.
+    opp_start: Vec<u32>,
+    opp: Vec<DVec3>,
+    pierces: Vec<Pierce>,
+    /// Heights where the axis meets a face at an edge or vertex of it.
+    touches: Vec<f64>,
+    /// Faces taken (after edge-on and degenerate ones), edges made and flat edges dropped.
+    pub faces: usize,
+    /// Edges before dropping the flat ones.
+    pub welded: usize,
+}
+
+/// Bit pattern of a frame point: welding is by exact coordinates (the same f32 vertex maps
+/// to the same frame point, as every vertex goes through one computation).
+fn key(p: DVec3) -> [u64; 3] {
+    // +0 and -0 weld together.
+    let b = |x: f64| (x + 0.0).to_bits();
+    [b(p.x), b(p.y), b(p.z)]
+}
+
+impl EdgeSet {
+    /// The edges of frame triangles `tris` (the light's occluders, culled where valid).
+    pub fn new(tris: &[[DVec3; 3]]) -> EdgeSet {
+        let mut es = EdgeSet::default();
+        let mut faces: Vec<[DVec3; 3]> = Vec::with_capacity(tris.len());
+        for t in tris {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            let scale = (t[1] - t[0]).length() * (t[2] - t[0]).length();
+            if !(n.length() > FLAT * scale) {
+                continue;
+            }
+            match classify(t) {
+                (AxisContact::EdgeOn, _) => continue,
+                (AxisContact::At(z), Some((_, _, Contact::Inside))) => {
+                    es.pierces.push(Pierce { z, normal: n })
+                }
+                (AxisContact::At(z), _) => es.touches.push(z),
+                _ => {}
+            }
+            faces.push(*t);
+        }
+        es.faces = faces.len();
+        // Weld: vertex ids by sorting the corners' keys.
+        let mut corners: Vec<([u64; 3], u32)> = faces
+            .iter()
+            .flatten()
+            .enumerate()
+            .map(|(i, &p)| (key(p), i as u32))
+            .collect();
+        corners.par_sort_unstable();
+        let mut id = vec![0u32; corners.len()];
+        let mut verts: Vec<DVec3> = Vec::new();
+        for (k, &(kk, i)) in corners.iter().enumerate() {
+            if k == 0 || corners[k - 1].0 != kk {
+                let f = i as usize;
+                verts.push(faces[f / 3][f % 3]);
+            }
+            id[i as usize] = verts.len() as u32 - 1;
+        }
+        drop(corners);
+        // Edges (lo, hi, opposite) sorted, grouped by (lo, hi).
+        let mut half: Vec<(u32, u32, u32)> = (0..faces.len())
+            .flat_map(|f| {
+                let v = [id[3 * f], id[3 * f + 1], id[3 * f + 2]];
+                (0..3).map(move |k| {
+                    let (a, b, c) = (v[k], v[(k + 1) % 3], v[(k + 2) % 3]);
+                    (a.min(b), a.max(b), c)
+                })
+            })
+            .collect();
+        half.par_sort_unstable();
+        es.opp_start.push(0);
+        let mut k = 0;
+        while k < half.len() {
+            let (lo, hi, _) = half[k];
+            let mut j = k;
+            while j < half.len() && half[j].0 == lo && half[j].1 == hi {
+                j += 1;
+            }
+            es.welded += 1;
+            let (u, v) = (verts[lo as usize], verts[hi as usize]);
+            let opp = half[k..j].iter().map(|h| verts[h.2 as usize]);
+            if !(j - k == 2
+                && flat(
+                    u,
+                    v,
+                    verts[half[k].2 as usize],
+                    verts[half[k + 1].2 as usize],
+                ))
+            {
+                es.segments.push([u, v]);
+                es.opp.extend(opp);
+                es.opp_start.push(es.opp.len() as u32);
+            }
+            k = j;
+        }
+        es
+    }
+
+    fn opposite(&self, e: u32) -> &[DVec3] {
+        let e = e as usize;
+        &self.opp[self.opp_start[e] as usize..self.opp_start[e + 1] as usize]
+    }
+}
+
+/// Whether the faces (u, v, w1) and (u, v, w2) lie in one plane on either side of their
+/// edge (to `FLAT`): then the edge is never a silhouette.
+fn flat(u: DVec3, v: DVec3, w1: DVec3, w2: DVec3) -> bool {
+    let e = v - u;
+    let (n1, n2) = (e.cross(w1 - u), e.cross(w2 - u));
+    let vol = n1.dot(w2 - u);
+    vol.abs() <= FLAT * n1.length() * (w2 - u).length() && n1.dot(n2) < 0.0
+}
+
+/// Why a receiver leaves the events path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fallback {
+    Degenerate,
+    SelfCheck,
+}
+
+thread_local! {
+    /// A query's events (z, step): reused, so that a query allocates nothing once grown.
+    static EVENTS: RefCell<Vec<(f64, i32)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// What the events clipper of one light keeps beside its buffer, shared by every range of
+/// sectors: the edges' faces, the light, the frame triangles and the exact fallback made of
+/// them on the first receiver that needs it.
+#[derive(Debug)]
+pub struct EventShared {
+    pub edges: EdgeSet,
+    light: LinearLight,
+    tris: Vec<[DVec3; 3]>,
+    fallback: OnceLock<Brute>,
+}
+
+/// The first phase of the events clipper of `light` over `occ` (see `Rob::build_for` for
+/// `filter`): the edges, their buffer's plan, and what the ranges share.
+pub fn plan(
+    light: &LinearLight,
+    occ: &Occluders,
+    opts: &RobOptions,
+    filter: Option<&[DVec3]>,
+) -> (SpanPlan, Arc<EventShared>) {
+    let start = Instant::now();
+    let frame = LightFrame::new(light);
+    let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
+    let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
+    let edges = EdgeSet::new(&tris);
+    let mut plan = SpanPlan::of_segments(frame, &edges.segments, opts, filter);
+    plan.stats.triangles = occ.len();
+    plan.stats.culled = culled;
+    plan.stats.build_s = start.elapsed().as_secs_f64();
+    let shared = EventShared {
+        edges,
+        light: light.clone(),
+        tris,
+        fallback: OnceLock::new(),
+    };
+    (plan, Arc::new(shared))
+}
+
+/// The events clipper of one light (or one range of its sectors): the edge buffer, what
+/// the ranges share, and the occlusion ray.
+pub struct EventClipper<'a> {
+    rob: Rob,
+    shared: Arc<EventShared>,
+    /// None: the exact segment test over the frame triangles.
+    rays: Option<&'a dyn Occlusion>,
+}
+
+impl<'a> EventClipper<'a> {
+    /// The clipper over `rob` (a range of the plan's sectors).
+    pub fn new(rob: Rob, shared: Arc<EventShared>, rays: Option<&'a dyn Occlusion>) -> Self {
+        EventClipper { rob, shared, rays }
+    }
+
+    /// The whole clipper of `light` over `occ`, with the exact segment test for its rays.
+    pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> EventClipper<'a> {
+        let (plan, shared) = plan(light, occ, opts, None);
+        EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
+    }
+
+    fn occluded(&self, x: DVec3, y: DVec3, own: (u32, u32)) -> Option<bool> {
+        match self.rays {
+            Some(r) => r.occluded(x, y, own),
+            None => SegmentTest {
+                frame: self.rob.frame,
+                tris: &self.shared.tris,
+            }
+            .occluded(x, y, own),
+        }
+    }
+}
+
+impl EventClipper<'_> {
+    /// The visible light seen from world point `x` (normal `n` where on a surface, triangle
+    /// `own`), in s in [0, 1]; see the module doc.
+    pub fn visible_at(
+        &self,
+        x: DVec3,
+        n: Option<DVec3>,
+        own: (u32, u32),
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+    ) {
+        c.receivers += 1;
+        match self.events_path(x, n, own, out, c) {
+            Ok(()) => to_light_parameter(out),
+            Err(_) => {
+                c.fallbacks += 1;
+                c.receivers -= 1;
+                let sh = &self.shared;
+                let b = sh
+                    .fallback
+                    .get_or_init(|| Brute::of_frame(self.rob.frame, sh.tris.clone()));
+                b.visible(x, out, c);
+            }
+        }
+    }
+
+    fn events_path(
+        &self,
+        x: DVec3,
+        n: Option<DVec3>,
+        own: (u32, u32),
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+    ) -> Result<(), Fallback> {
+        let frame = &self.rob.frame;
+        let p = frame.to_frame(x);
+        let lp = LightPlane::of(p).ok_or(Fallback::Degenerate)?;
+        let n = n.filter(|n| n.length_squared() > 0.0 && n.is_finite());
+        let (zl, zh) = match n {
+            Some(n) => horizon(frame, p, n),
+            None => (-1.0, 1.0),
+        };
+        out.clear();
+        if !(zh > zl) {
+            return Ok(());
+        }
+        if self.shared.edges.touches.iter().any(|&z| z > zl && z < zh) {
+            return Err(Fallback::Degenerate);
+        }
+        EVENTS.with_borrow_mut(|events| {
+            events.clear();
+            self.edge_events(&lp, p, (zl, zh), events, c)?;
+            self.pierce_events(p, (zl, zh), events, c)?;
+            events.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            self.decide(x, own, &lp, (zl, zh), events, out, c)
+        })
+    }
+
+    /// The edge events of the receiver at frame point `p` inside its light triangle
+    /// restricted to [zl, zh].
+    fn edge_events(
+        &self,
+        lp: &LightPlane,
+        p: DVec3,
+        (zl, zh): (f64, f64),
+        events: &mut Vec<(f64, i32)>,
+        c: &mut QueryCounters,
+    ) -> Result<(), Fallback> {
+        let cyl = Cyl::with_r(p, lp.r_p);
+        let mut tested = 0u64;
+        let mut result = Ok(());
+        let (r_p, z_p) = (lp.r_p, lp.z_p);
+        let edges = &self.shared.edges;
+        self.rob.for_each_candidate(&cyl, &mut tested, |piece| {
+            let e = self.rob.pieces.get(piece).tri;
+            let [u, v] = edges.segments[e as usize];
+            let (du, dv) = (lp.delta(u), lp.delta(v));
+            if (du > 0.0 && dv > 0.0) || (du < 0.0 && dv < 0.0) {
+                return true;
+            }
+            c.passed += 1;
+            let (a, b) = (u - p, v - p);
+            let nrm = a.cross(b);
+            let ab2 = a.length_squared() * b.length_squared();
+            let mut step = 0i32;
+            let mut unsure = nrm.z == 0.0;
+            for &w in edges.opposite(e) {
+                let cw = w - p;
+                let o = nrm.dot(cw);
+                if o * o <= ORIENT_TOL * ORIENT_TOL * ab2 * cw.length_squared() {
+                    unsure = true;
+                    break;
+                }
+                step += if (o > 0.0) == (nrm.z > 0.0) { 1 } else { -1 };
+            }
+            if step == 0 && !unsure {
+                return true;
+            }
+            // Where the edge crosses the light plane, and whether inside the triangle.
+            let q = lp.in_plane(lp.edge_point_with(u, v, du, dv));
+            let w = r_p - q[0];
+            let dz = (q[1] - z_p) * r_p;
+            let (f_lo, f_hi) = (dz + (z_p - zl) * w, (zh - z_p) * w - dz);
+            if !(f_lo > 0.0 && f_hi > 0.0) {
+                // Outside, or on a side through P: an event at an end of the light only
+                // shifts every level alike.
+                return true;
+            }
+            let tol = AXIS_TOL * u.abs().max_element().max(v.abs().max_element());
+            if q[0] < -tol {
+                return true;
+            }
+            if q[0] <= tol || unsure || du == 0.0 || dv == 0.0 || w <= NEAR_P * r_p {
+                result = Err(Fallback::Degenerate);
+                return false;
+            }
+            c.events += 1;
+            events.push(((z_p + dz / w).clamp(zl, zh), step));
+            true
+        });
+        c.tested += tested;
+        result
+    }
+
+    /// The steps where the light passes through a face, within [zl, zh].
+    fn pierce_events(
+        &self,
+        p: DVec3,
+        (zl, zh): (f64, f64),
+        events: &mut Vec<(f64, i32)>,
+        c: &mut QueryCounters,
+    ) -> Result<(), Fallback> {
+        for f in &self.shared.edges.pierces {
+            if !(f.z > zl && f.z < zh) {
+                continue;
+            }
+            let d = p - DVec3::new(0.0, 0.0, f.z);
+            let side = f.normal.dot(d);
+            if side * side
+                <= ORIENT_TOL * ORIENT_TOL * f.normal.length_squared() * d.length_squared()
+            {
+                return Err(Fallback::Degenerate);
+            }
+            c.events += 1;
+            let step = if (side > 0.0) != (f.normal.z > 0.0) {
+                1
+            } else {
+                -1
+            };
+            events.push((f.z, step));
+        }
+        Ok(())
+    }
+
+    /// From the sorted events: the lowest level's intervals, confirmed by one ray and
+    /// checked by another; `out` in frame z.
+    #[allow(clippy::too_many_arguments)]
+    fn decide(
+        &self,
+        x: DVec3,
+        own: (u32, u32),
+        lp: &LightPlane,
+        (zl, zh): (f64, f64),
+        events: &[(f64, i32)],
+        out: &mut Vec<[f64; 2]>,
+        c: &mut QueryCounters,
+    ) -> Result<(), Fallback> {
+        // Levels between consecutive event heights: (lo, hi, level).
+        let mut level = 0i32;
+        let mut at = zl;
+        let mut runs: Vec<(f64, f64, i32)> = Vec::with_capacity(events.len() + 1);
+        let mut i = 0;
+        while i <= events.len() {
+            let z = if i < events.len() { events[i].0 } else { zh };
+            if z > at {
+                match runs.last_mut() {
+                    Some(r) if r.2 == level && r.1 == at => r.1 = z,
+                    _ => runs.push((at, z, level)),
+                }
+                at = z;
+            }
+            if i < events.len() {
+                level += events[i].1;
+            }
+            i += 1;
+        }
+        if runs.is_empty() {
+            return Ok(());
+        }
+        let min = runs.iter().map(|r| r.2).min().unwrap_or(0);
+        let widest = |keep: &dyn Fn(i32) -> bool| {
+            runs.iter()
+                .filter(|r| keep(r.2))
+                .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))
+                .copied()
+        };
+        let point = |z: f64| self.shared.light.point(0.5 * (z + 1.0));
+        let Some(lowest) = widest(&|l| l == min) else {
+            return Ok(());
+        };
+        c.rays += 1;
+        let blocked = self
+            .occluded(x, point(0.5 * (lowest.0 + lowest.1)), own)
+            .ok_or(Fallback::Degenerate)?;
+        if blocked {
+            return Ok(());
+        }
+        if let Some(other) = widest(&|l| l != min) {
+            c.rays += 1;
+            let seen = !self
+                .occluded(x, point(0.5 * (other.0 + other.1)), own)
+                .ok_or(Fallback::Degenerate)?;
+            if seen {
+                return Err(Fallback::SelfCheck);
+            }
+        }
+        let sliver = lp.sliver();
+        for r in runs.iter().filter(|r| r.2 == min) {
+            if r.1 - r.0 >= sliver {
+                out.push([r.0, r.1]);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The part [zl, zh] of the light (frame z) above the plane through frame point `p` with
+/// world normal `n`: where the horizon clip keeps it.
+fn horizon(frame: &LightFrame, p: DVec3, n: DVec3) -> (f64, f64) {
+    let nf = frame.dir_to_frame(n);
+    // nf . ((0, 0, z) - p) > 0  <=>  nf.z z > nf . p
+    let c = nf.dot(p);
+    if nf.z > 0.0 {
+        ((c / nf.z).max(-1.0), 1.0)
+    } else if nf.z < 0.0 {
+        (-1.0, (c / nf.z).min(1.0))
+    } else if c < 0.0 {
+        (-1.0, 1.0)
+    } else {
+        (1.0, 1.0)
+    }
+}
+
+impl VisibleSet for EventClipper<'_> {
+    fn visible(&self, x: DVec3, out: &mut Vec<[f64; 2]>, counters: &mut QueryCounters) {
+        self.visible_at(x, None, (NO_TRIANGLE, NO_TRIANGLE), out, counters)
+    }
+    fn visible_from(
+        &self,
+        x: DVec3,
+        n: Option<DVec3>,
+        own: (u32, u32),
+        out: &mut Vec<[f64; 2]>,
+        counters: &mut QueryCounters,
+        _hint: &mut Vec<u32>,
+    ) {
+        self.visible_at(x, n, own, out, counters)
+    }
+    fn build_stats(&self) -> BuildStats {
+        self.rob.stats().clone()
+    }
+    fn name(&self) -> &'static str {
+        "events"
+    }
+    fn select_only(&self, x: DVec3) -> usize {
+        self.rob.select_only(x)
+    }
+}
