@@ -77,6 +77,12 @@ const NEAR_P: f64 = 1e-7;
 /// The (geometry, primitive) of a point on no triangle (`embree::NO_EXCLUSION`).
 pub const NO_TRIANGLE: u32 = u32::MAX;
 
+/// An event within this distance (frame z, the light being 2 long) of an end of the
+/// light's part above the horizon shifts every level alike but over at most this much of
+/// the light: whether it exists need not be decided. 1e-10 is 5e-11 of the light, below the
+/// 1e-9 to which the tests hold the intervals.
+const END_BAND: f64 = 1e-10;
+
 /// A face the light's axis crosses strictly inside, at height z, with its (unnormalised)
 /// normal.
 #[derive(Clone, Copy, Debug)]
@@ -399,12 +405,23 @@ impl EventClipper<'_> {
             if q[0] < -tol {
                 return true;
             }
-            if q[0] <= tol || unsure || du == 0.0 || dv == 0.0 || w <= NEAR_P * r_p {
+            if w <= NEAR_P * r_p {
+                result = Err(Fallback::Degenerate);
+                return false;
+            }
+            let z = (z_p + dz / w).clamp(zl, zh);
+            if q[0] <= tol || unsure || du == 0.0 || dv == 0.0 {
+                // Whether the event exists, or its step, is not decided by the rounded
+                // values: harmless at an end of the light (it would shift every level
+                // alike but for a sliver), else the triangle path answers.
+                if z - zl <= END_BAND || zh - z <= END_BAND {
+                    return true;
+                }
                 result = Err(Fallback::Degenerate);
                 return false;
             }
             c.events += 1;
-            events.push(((z_p + dz / w).clamp(zl, zh), step));
+            events.push((z, step));
             true
         });
         c.tested += tested;
