@@ -12,13 +12,18 @@
 #   analytic s: analytic shadow time, buffer build included; ratio: that / Embree at N = 16
 #   (target <= 1.0); first N whose penumbra_max_abs <= 1/255 ("> 1024" when none), its time
 #   and the analytic speedup against it (target >= 20); peak RSS analytic / sampled (target:
-#   analytic <= 1.5x sampled); per-pixel spans tested / passed the five formulas / hid part
-#   of the light, summed over the lights.
-# Usage: scripts/real-bench.sh [OUT_DIR]   (needs a release build: cargo build --release;
-# default OUT_DIR out/real-bench). Benchmarks only: no test reads these scenes.
+#   analytic <= 1.5x sampled); per pixel, summed over the lights, the entries tested /
+#   passed the five formulas / events (method events; hid part of the light for the other
+#   clippers), then the occlusion rays a receiver and light and the receiver-light pairs
+#   that fell back to the triangle path (method events only).
+# Usage: scripts/real-bench.sh [OUT_DIR] [METHOD]   (needs a release build: cargo build
+# --release; default OUT_DIR out/real-bench, METHOD the analytic clipper, events by
+# default: `rob` measures the buffer over triangles). Benchmarks only: no test reads these
+# scenes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/real-bench}
+method=${2:-events}
 bin=target/release/penumbra
 meshes=../shared/meshes
 if [ ! -x "$bin" ]; then
@@ -35,10 +40,11 @@ cores=$(lscpu 2>/dev/null | awk -F: '
   /^Core\(s\) per socket/ { c = $2 } /^Socket\(s\)/ { s = $2 }
   END { if (c != "" && s != "") print c * s }')
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), ${cores:-?} cores, $(nproc) threads (penumbra uses all of them)"
-echo "command: scripts/real-bench.sh $out  (compare --sampling stratified --repeat 3; render at 640x480, spp 1)"
+echo "command: scripts/real-bench.sh $out $method  (compare --method $method --sampling stratified --repeat 3; render at 640x480, spp 1)"
 echo
-printf '| scene | triangles | lights | analytic s (build included) | Embree N=16 s | ratio | first N with penumbra_max_abs <= 1/255 | its s | speedup at equal error | peak RSS analytic / sampled MiB | per pixel spans tested / passed / hid |\n'
-printf '|---|---|---|---|---|---|---|---|---|---|---|\n'
+printf '| scene | triangles | lights | analytic s (build included) | Embree N=16 s | ratio | first N with penumbra_max_abs <= 1/255 | its s | speedup at equal error | peak RSS analytic / sampled MiB | per pixel entries tested / passed / %s | rays a pair | fallbacks |\n' \
+  "$([ "$method" = events ] && echo events || echo hid)"
+printf '|---|---|---|---|---|---|---|---|---|---|---|---|---|\n'
 
 # scene name, then the mesh files it reads from $meshes
 scenes=(
@@ -58,13 +64,13 @@ for entry in "${scenes[@]}"; do
   scene=scenes/real/$s.toml
   d=$out/$s
   mkdir -p "$d"
-  if ! "$bin" compare "$scene" --sampling stratified --repeat 3 --out "$d" -q > "$d/compare.log" 2>&1; then
+  if ! "$bin" compare "$scene" --method "$method" --sampling stratified --repeat 3 --out "$d" -q > "$d/compare.log" 2>&1; then
     skipped+=("$s: penumbra compare failed, see $d/compare.log")
     continue
   fi
   for m in analytic sampled; do
     if ! /usr/bin/time -f %M -o "$d/rss-$m.txt" \
-      "$bin" render "$scene" --shadows "$m" --samples 16 --sampling stratified \
+      "$bin" render "$scene" --shadows "$m" --method "$method" --samples 16 --sampling stratified \
       -o "$d/render-$m.png" -q > "$d/render-$m.log" 2>&1; then
       skipped+=("$s: penumbra render --shadows $m failed, see $d/render-$m.log")
       continue 2
@@ -74,11 +80,15 @@ for entry in "${scenes[@]}"; do
   # "per pixel: spans tested X, passed the five formulas Y, hid part of the light Z".
   tris=$(grep -m1 -oE '^ *light 1: [0-9]+ triangles' "$d/render-analytic.log" | grep -oE '[0-9]+ triangles' | cut -d' ' -f1)
   lights=$(grep -cE '^ *light [0-9]+: ' "$d/render-analytic.log" || true)
-  counters=$(sed -nE 's/.*per pixel: spans tested ([0-9.]+), passed the five formulas ([0-9.]+), hid part of the light ([0-9.]+).*/\1 \2 \3/p' "$d/render-analytic.log" | head -n1)
+  # ("per pixel: edge entries tested X, passed the five formulas Y, crossing the light
+  # plane W, events Z; occlusion rays R a receiver and light; fallbacks to the triangle
+  # path F (...)" for the events method.)
+  counters=$(sed -nE 's/.*per pixel: edge entries tested ([0-9.]+), passed the five formulas ([0-9.]+), crossing the light plane [0-9.]+, events ([0-9.]+); occlusion rays ([0-9.]+) a receiver and light; fallbacks to the triangle path ([0-9]+) .*/\1 \2 \3 \4 \5/p' "$d/render-analytic.log" | head -n1)
+  [ -n "$counters" ] || counters="$(sed -nE 's/.*per pixel: spans tested ([0-9.]+), passed the five formulas ([0-9.]+), hid part of the light ([0-9.]+).*/\1 \2 \3 - -/p' "$d/render-analytic.log" | head -n1)"
   rss_a=$(tail -n1 "$d/rss-analytic.txt")
   rss_s=$(tail -n1 "$d/rss-sampled.txt")
   awk -F, -v scene="$s" -v tris="${tris:-?}" -v lights="${lights:-?}" \
-    -v counters="${counters:-? ? ?}" -v rss_a="$rss_a" -v rss_s="$rss_s" '
+    -v counters="${counters:-? ? ? ? ?}" -v rss_a="$rss_a" -v rss_s="$rss_s" '
     NR == 1 {
       for (i = 1; i <= NF; i++) col[$i] = i
       n = split("method strategy samples shadow_s penumbra_max_abs speedup", need, " ")
@@ -98,14 +108,15 @@ for entry in "${scenes[@]}"; do
       ratio = (t16 > 0) ? sprintf("%.2f", a / t16) : "?"
       if (first == "") { fn = "> 1024"; fs = "-"; fsp = "-" }
       else { fn = first; fs = sprintf("%.3f", tf); fsp = sprintf("%.1fx", sp) }
-      printf "| %s | %s | %s | %.3f | %.3f | %s | %s | %s | %s | %.0f / %.0f | %s / %s / %s |\n",
-        scene, tris, lights, a, t16, ratio, fn, fs, fsp, rss_a / 1024, rss_s / 1024, c[1], c[2], c[3]
+      printf "| %s | %s | %s | %.3f | %.3f | %s | %s | %s | %s | %.0f / %.0f | %s / %s / %s | %s | %s |\n",
+        scene, tris, lights, a, t16, ratio, fn, fs, fsp, rss_a / 1024, rss_s / 1024, c[1], c[2], c[3], c[4], c[5]
     }' "$d/compare.csv"
 done
 
 # Where the analytic time goes, scene by scene (medians of compare's rounds): the buffer
 # builds (occluder gathering included), the candidate walk alone (selection-only pass),
-# the clipping (visibility-only pass less the walk), the closed-form integration and the
+# the clipping (visibility-only pass less the walk: for the events method its events and
+# occlusion rays), the closed-form integration and the
 # shading; against Embree's shadow rays at N = 16, the floor the targets compare with.
 echo
 printf '| scene | build s | walk s | clip s | integration and shading s | analytic s | Embree N=16 rays s |\n'

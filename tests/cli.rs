@@ -92,7 +92,9 @@ fn default_render_is_analytic_and_named_in_words() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("analytic shadows (exact visible intervals; ray-oriented buffer"),
+        err.contains(
+            "analytic shadows (exact visible intervals; silhouette events on an edge buffer"
+        ),
         "{err}"
     );
     assert!(!err.contains("Analytic {"), "{err}");

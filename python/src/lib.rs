@@ -631,7 +631,7 @@ fn probe<'py>(
     let rows = run_detached(py, threads, None, |_, _| {
         // Probe points are not seen from the camera: no culling (as the CLI's probe).
         let sel = SelectionOptions::for_points(&sc, false, limits::DEFAULT_GRID);
-        let method = Method::of_settings(&sc.render, penumbra::Selection::Rob, sel);
+        let method = Method::of_settings(&sc.render, penumbra::Selection::DEFAULT, sel);
         penumbra::probe(&sc, &pts, &ProbeOptions { method, offset })
     })?
     .map_err(|e| py_err(py, e))?;

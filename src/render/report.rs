@@ -62,9 +62,10 @@ impl RenderReport {
             // The events method (`rob::events`): its counters say what its walk found.
             let pairs = (c.receivers + c.fallbacks).max(1) as f64;
             s += &format!(
-                "  per pixel: edge entries tested {:.2}, edges crossing the light plane {:.2}, events {:.2}; occlusion rays {:.2} a receiver and light; fallbacks to the triangle path {} ({:.4}% of receiver-light pairs)\n",
+                "  per pixel: edge entries tested {:.2}, passed the five formulas {:.2}, crossing the light plane {:.2}, events {:.2}; occlusion rays {:.2} a receiver and light; fallbacks to the triangle path {} ({:.4}% of receiver-light pairs)\n",
                 c.tested as f64 / px,
                 c.passed as f64 / px,
+                c.clipped as f64 / px,
                 c.events as f64 / px,
                 c.rays as f64 / pairs,
                 c.fallbacks,

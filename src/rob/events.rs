@@ -95,11 +95,11 @@ struct Pierce {
 /// opposite vertices, and the faces the light's axis meets.
 #[derive(Debug, Default)]
 pub struct EdgeSet {
-    /// Edge ends (frame), indexed by edge id (the pieces' `tri`).
-    pub segments: Vec<[DVec3; 2]>,
-    /// The opposite vertices of the faces on edge e: `opp[opp_start[e]..opp_start[e + 1]]`.
-    opp_start: Vec<u32>,
-    opp: Vec<DVec3>,
+    /// The edges, indexed by edge id (the pieces' `tri`, and the cells' entries once
+    /// `plan` has mapped them).
+    recs: Vec<EdgeRec>,
+    /// The opposite vertices of a non-manifold edge's faces beyond its first two.
+    more: Vec<DVec3>,
     pierces: Vec<Pierce>,
     /// Heights where the axis meets a face at an edge or vertex of it.
     touches: Vec<f64>,
@@ -107,6 +107,19 @@ pub struct EdgeSet {
     pub faces: usize,
     /// Edges before dropping the flat ones.
     pub welded: usize,
+}
+
+/// One edge as a query reads it: its ends, and the opposite vertices of its first two faces
+/// (`faces` in all; the others at `EdgeSet::more[more..]`). 128 bytes, aligned: the ends,
+/// read for every candidate, fill one cache line, the faces the next.
+#[repr(C, align(128))]
+#[derive(Clone, Copy, Debug)]
+struct EdgeRec {
+    u: DVec3,
+    v: DVec3,
+    w: [DVec3; 2],
+    faces: u32,
+    more: u32,
 }
 
 /// Bit pattern of a frame point: welding is by exact coordinates (the same f32 vertex maps
@@ -168,7 +181,6 @@ impl EdgeSet {
             })
             .collect();
         half.par_sort_unstable();
-        es.opp_start.push(0);
         let mut k = 0;
         while k < half.len() {
             let (lo, hi, _) = half[k];
@@ -178,7 +190,7 @@ impl EdgeSet {
             }
             es.welded += 1;
             let (u, v) = (verts[lo as usize], verts[hi as usize]);
-            let opp = half[k..j].iter().map(|h| verts[h.2 as usize]);
+            let mut opp = half[k..j].iter().map(|h| verts[h.2 as usize]);
             if !(j - k == 2
                 && flat(
                     u,
@@ -187,18 +199,35 @@ impl EdgeSet {
                     verts[half[k + 1].2 as usize],
                 ))
             {
-                es.segments.push([u, v]);
-                es.opp.extend(opp);
-                es.opp_start.push(es.opp.len() as u32);
+                let w0 = opp.next().unwrap_or(u);
+                let w1 = opp.next().unwrap_or(u);
+                es.recs.push(EdgeRec {
+                    u,
+                    v,
+                    w: [w0, w1],
+                    faces: (j - k) as u32,
+                    more: es.more.len() as u32,
+                });
+                es.more.extend(opp);
             }
             k = j;
         }
         es
     }
 
-    fn opposite(&self, e: u32) -> &[DVec3] {
-        let e = e as usize;
-        &self.opp[self.opp_start[e] as usize..self.opp_start[e + 1] as usize]
+    /// The edges' ends, for the buffer's build.
+    fn segments(&self) -> Vec<[DVec3; 2]> {
+        self.recs.iter().map(|r| [r.u, r.v]).collect()
+    }
+
+    /// Number of edges kept (welded, less the flat ones).
+    pub fn len(&self) -> usize {
+        self.recs.len()
+    }
+
+    /// True when no edge is kept.
+    pub fn is_empty(&self) -> bool {
+        self.recs.is_empty()
     }
 }
 
@@ -247,7 +276,14 @@ pub fn plan(
     let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
     let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
     let edges = EdgeSet::new(&tris);
-    let mut plan = SpanPlan::of_segments(frame, &edges.segments, opts, filter);
+    let mut plan = SpanPlan::of_segments(frame, &edges.segments(), opts, filter);
+    // The cells name the edge itself, not its piece: the query then reads one record a
+    // candidate, and the pieces are not kept.
+    let pieces = std::mem::take(&mut plan.pieces);
+    plan.spans
+        .par_iter_mut()
+        .for_each(|s| s.entry.piece = pieces.get(s.entry.piece).tri);
+    drop(pieces);
     plan.stats.triangles = occ.len();
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -367,19 +403,22 @@ impl EventClipper<'_> {
         let (r_p, z_p) = (lp.r_p, lp.z_p);
         let edges = &self.shared.edges;
         self.rob.for_each_candidate(&cyl, &mut tested, |piece| {
-            let e = self.rob.pieces.get(piece).tri;
-            let [u, v] = edges.segments[e as usize];
+            let r = &edges.recs[piece as usize];
+            let (u, v) = (r.u, r.v);
             let (du, dv) = (lp.delta(u), lp.delta(v));
+            c.passed += 1;
             if (du > 0.0 && dv > 0.0) || (du < 0.0 && dv < 0.0) {
                 return true;
             }
-            c.passed += 1;
+            c.clipped += 1;
             let (a, b) = (u - p, v - p);
             let nrm = a.cross(b);
             let ab2 = a.length_squared() * b.length_squared();
             let mut step = 0i32;
             let mut unsure = nrm.z == 0.0;
-            for &w in edges.opposite(e) {
+            let faces = r.faces as usize;
+            let extra = &edges.more[r.more as usize..r.more as usize + faces.saturating_sub(2)];
+            for &w in r.w[..faces.min(2)].iter().chain(extra) {
                 let cw = w - p;
                 let o = nrm.dot(cw);
                 if o * o <= ORIENT_TOL * ORIENT_TOL * ab2 * cw.length_squared() {

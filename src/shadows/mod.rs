@@ -80,6 +80,11 @@ impl Selection {
         Selection::Events,
     ];
 
+    /// The selection of every analytic command but `stats` (the paper's comparison of
+    /// candidate selections) unless one is named: the one that measures fastest on the real
+    /// scenes (docs/results.md, "Performance on real scenes").
+    pub const DEFAULT: Selection = Selection::Events;
+
     /// The name used on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -188,7 +193,7 @@ impl Method {
             crate::limits::DEFAULT_CULL,
             crate::limits::DEFAULT_GRID,
         );
-        Method::of_settings(&scene.render, Selection::Rob, opts)
+        Method::of_settings(&scene.render, Selection::DEFAULT, opts)
     }
 
     /// The method that render settings describe, the analytic one with `selection` at `opts`.

@@ -87,11 +87,12 @@ pub(crate) struct SizeArgs {
 /// The analytic clipper's flags, shared by render, probe, compare and stats.
 #[derive(Args, Clone)]
 pub(crate) struct ClipperArgs {
-    /// Candidate selection of the analytic clipper: rob (the ray-oriented buffer),
-    /// lightbuffer (sectors only), grid (uniform 3D grid), combined (light buffer and grid)
-    /// or brute (every triangle; the reference). All give the same shadows; only the time
-    /// differs.
-    #[arg(long, value_enum, default_value_t = Selection::Rob)]
+    /// Candidate selection of the analytic clipper: events (silhouette events on a
+    /// ray-oriented buffer over the mesh edges, one Embree occlusion ray deciding the visible
+    /// level), rob (the ray-oriented buffer over the triangles), lightbuffer (sectors only),
+    /// grid (uniform 3D grid), combined (light buffer and grid) or brute (every triangle; the
+    /// reference). All give the same shadows; only the time differs.
+    #[arg(long, value_enum, default_value_t = Selection::DEFAULT)]
     pub(crate) method: Selection,
     /// Voxels per axis of the 3D grid (methods grid and combined), 1 to 512.
     #[arg(long, default_value_t = limits::DEFAULT_GRID)]

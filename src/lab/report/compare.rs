@@ -92,7 +92,7 @@ impl Default for CompareOptions {
             strategies: vec![Sampling::Stratified, Sampling::Regular, Sampling::Random],
             repeat: 3,
             reference: Reference::Analytic,
-            selection: Selection::Rob,
+            selection: Selection::DEFAULT,
             cull: true,
             grid: 50,
             command_line: String::new(),
@@ -283,8 +283,10 @@ pub fn compare(
         method: "analytic",
         strategy: None,
         samples: None,
-        sectors: (opts.selection == Selection::Rob).then_some(scene.render.sectors),
-        bands: (opts.selection == Selection::Rob).then_some(scene.render.bands),
+        sectors: matches!(opts.selection, Selection::Rob | Selection::Events)
+            .then_some(scene.render.sectors),
+        bands: matches!(opts.selection, Selection::Rob | Selection::Events)
+            .then_some(scene.render.bands),
         times: a_times.clone(),
         rays: 0,
         error: a_err,
