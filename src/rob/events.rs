@@ -131,11 +131,13 @@ fn key(p: DVec3) -> [u64; 3] {
 }
 
 impl EdgeSet {
-    /// The edges of frame triangles `tris` (the light's occluders, culled where valid).
-    pub fn new(tris: &[[DVec3; 3]]) -> EdgeSet {
+    /// The edges of frame triangles `tris` (the light's occluders, culled where valid),
+    /// with the faces taken as welded vertices and their ids (what the exact fallback is
+    /// made of, without a second copy of the triangles).
+    pub fn new(tris: Vec<[DVec3; 3]>) -> (EdgeSet, Vec<DVec3>, Vec<[u32; 3]>) {
         let mut es = EdgeSet::default();
-        let mut faces: Vec<[DVec3; 3]> = Vec::with_capacity(tris.len());
-        for t in tris {
+        let mut kept: Vec<u32> = Vec::with_capacity(tris.len());
+        for (i, t) in tris.iter().enumerate() {
             let n = (t[1] - t[0]).cross(t[2] - t[0]);
             let scale = (t[1] - t[0]).length() * (t[2] - t[0]).length();
             if !(n.length() > FLAT * scale) {
@@ -149,31 +151,57 @@ impl EdgeSet {
                 (AxisContact::At(z), _) => es.touches.push(z),
                 _ => {}
             }
-            faces.push(*t);
+            kept.push(i as u32);
         }
-        es.faces = faces.len();
-        // Weld: vertex ids by sorting the corners' keys.
-        let mut corners: Vec<([u64; 3], u32)> = faces
-            .iter()
-            .flatten()
-            .enumerate()
-            .map(|(i, &p)| (key(p), i as u32))
+        es.faces = kept.len();
+        let corner = |c: u32| tris[kept[c as usize / 3] as usize][c as usize % 3];
+        // Weld: vertex ids by sorting the corners by a hash of their exact coordinates,
+        // then by the coordinates themselves within a run of equal hashes (so a collision
+        // never welds two points), ids in the coordinates' order.
+        let hash = |k: [u64; 3]| {
+            let mut h = 0x9E37_79B9_7F4A_7C15u64;
+            for w in k {
+                h = (h ^ w).wrapping_mul(0xBF58_476D_1CE4_E5B9).rotate_left(29);
+            }
+            h
+        };
+        let mut corners: Vec<(u64, u32)> = (0..3 * kept.len() as u32)
+            .into_par_iter()
+            .map(|c| (hash(key(corner(c))), c))
             .collect();
         corners.par_sort_unstable();
         let mut id = vec![0u32; corners.len()];
         let mut verts: Vec<DVec3> = Vec::new();
-        for (k, &(kk, i)) in corners.iter().enumerate() {
-            if k == 0 || corners[k - 1].0 != kk {
-                let f = i as usize;
-                verts.push(faces[f / 3][f % 3]);
+        let mut a = 0;
+        while a < corners.len() {
+            let mut b = a + 1;
+            while b < corners.len() && corners[b].0 == corners[a].0 {
+                b += 1;
             }
-            id[i as usize] = verts.len() as u32 - 1;
+            let run = &mut corners[a..b];
+            if run
+                .iter()
+                .any(|c| key(corner(c.1)) != key(corner(run[0].1)))
+            {
+                run.sort_unstable_by_key(|c| (key(corner(c.1)), c.1));
+            }
+            for k in 0..run.len() {
+                let p = corner(run[k].1);
+                if k == 0 || key(p) != key(corner(run[k - 1].1)) {
+                    verts.push(p);
+                }
+                id[run[k].1 as usize] = verts.len() as u32 - 1;
+            }
+            a = b;
         }
         drop(corners);
+        drop(tris);
+        let fv: Vec<[u32; 3]> = id.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         // Edges (lo, hi, opposite) sorted, grouped by (lo, hi).
-        let mut half: Vec<(u32, u32, u32)> = (0..faces.len())
-            .flat_map(|f| {
-                let v = [id[3 * f], id[3 * f + 1], id[3 * f + 2]];
+        drop(id);
+        let mut half: Vec<(u32, u32, u32)> = fv
+            .iter()
+            .flat_map(|&v| {
                 (0..3).map(move |k| {
                     let (a, b, c) = (v[k], v[(k + 1) % 3], v[(k + 2) % 3]);
                     (a.min(b), a.max(b), c)
@@ -181,6 +209,12 @@ impl EdgeSet {
             })
             .collect();
         half.par_sort_unstable();
+        // Sized once (the edges are most of a light's memory): the number of (lo, hi) runs.
+        let runs = 1 + half
+            .windows(2)
+            .filter(|w| (w[0].0, w[0].1) != (w[1].0, w[1].1))
+            .count();
+        es.recs.reserve_exact(runs);
         let mut k = 0;
         while k < half.len() {
             let (lo, hi, _) = half[k];
@@ -212,12 +246,7 @@ impl EdgeSet {
             }
             k = j;
         }
-        es
-    }
-
-    /// The edges' ends, for the buffer's build.
-    fn segments(&self) -> Vec<[DVec3; 2]> {
-        self.recs.iter().map(|r| [r.u, r.v]).collect()
+        (es, verts, fv)
     }
 
     /// Number of edges kept (welded, less the flat ones).
@@ -259,15 +288,33 @@ thread_local! {
 pub struct EventShared {
     pub edges: EdgeSet,
     light: LinearLight,
-    tris: Vec<[DVec3; 3]>,
+    frame: LightFrame,
+    /// The faces (welded vertices, and their ids) the fallback is made of.
+    verts: Vec<DVec3>,
+    faces: Vec<[u32; 3]>,
     fallback: OnceLock<Brute>,
+}
+
+impl EventShared {
+    /// The exact triangle path over the faces, made on first use.
+    fn fallback(&self) -> &Brute {
+        self.fallback.get_or_init(|| {
+            let v = &self.verts;
+            let tris = self
+                .faces
+                .iter()
+                .map(|f| f.map(|i| v[i as usize]))
+                .collect();
+            Brute::of_frame(self.frame, tris)
+        })
+    }
 }
 
 /// The first phase of the events clipper of `light` over `occ` (see `Rob::build_for` for
 /// `filter`): the edges, their buffer's plan, and what the ranges share.
 pub fn plan(
     light: &LinearLight,
-    occ: &Occluders,
+    occ: Occluders,
     opts: &RobOptions,
     filter: Option<&[DVec3]>,
 ) -> (SpanPlan, Arc<EventShared>) {
@@ -275,8 +322,10 @@ pub fn plan(
     let frame = LightFrame::new(light);
     let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
     let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
-    let edges = EdgeSet::new(&tris);
-    let mut plan = SpanPlan::of_segments(frame, &edges.segments(), opts, filter);
+    let triangles = occ.len();
+    drop(occ);
+    let (edges, verts, faces) = EdgeSet::new(tris);
+    let mut plan = SpanPlan::of_items(frame, &edges.recs, |r| [r.u, r.v], opts, filter);
     // The cells name the edge itself, not its piece: the query then reads one record a
     // candidate, and the pieces are not kept.
     let pieces = std::mem::take(&mut plan.pieces);
@@ -284,13 +333,15 @@ pub fn plan(
         .par_iter_mut()
         .for_each(|s| s.entry.piece = pieces.get(s.entry.piece).tri);
     drop(pieces);
-    plan.stats.triangles = occ.len();
+    plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();
     let shared = EventShared {
         edges,
         light: light.clone(),
-        tris,
+        frame,
+        verts,
+        faces,
         fallback: OnceLock::new(),
     };
     (plan, Arc::new(shared))
@@ -313,7 +364,7 @@ impl<'a> EventClipper<'a> {
 
     /// The whole clipper of `light` over `occ`, with the exact segment test for its rays.
     pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> EventClipper<'a> {
-        let (plan, shared) = plan(light, occ, opts, None);
+        let (plan, shared) = plan(light, occ.clone(), opts, None);
         EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
     }
 
@@ -322,7 +373,7 @@ impl<'a> EventClipper<'a> {
             Some(r) => r.occluded(x, y, own),
             None => SegmentTest {
                 frame: self.rob.frame,
-                tris: &self.shared.tris,
+                tris: self.shared.fallback().triangles(),
             }
             .occluded(x, y, own),
         }
@@ -346,11 +397,7 @@ impl EventClipper<'_> {
             Err(_) => {
                 c.fallbacks += 1;
                 c.receivers -= 1;
-                let sh = &self.shared;
-                let b = sh
-                    .fallback
-                    .get_or_init(|| Brute::of_frame(self.rob.frame, sh.tris.clone()));
-                b.visible(x, out, c);
+                self.shared.fallback().visible(x, out, c);
             }
         }
     }

@@ -195,8 +195,26 @@ impl SpanPlan {
         opts: &RobOptions,
         filter: Option<&[DVec3]>,
     ) -> SpanPlan {
+        Self::of_items(frame, segments, |s| *s, opts, filter)
+    }
+
+    /// `of_segments` over items that hold a segment (`ends` gives it), without a copy of
+    /// the segments.
+    pub(crate) fn of_items<T: Sync>(
+        frame: LightFrame,
+        items: &[T],
+        ends: fn(&T) -> [DVec3; 2],
+        opts: &RobOptions,
+        filter: Option<&[DVec3]>,
+    ) -> SpanPlan {
         let start = Instant::now();
-        let mut plan = Self::from_items(frame, opts, segments, decompose_segment, filter);
+        let mut plan = Self::from_items(
+            frame,
+            opts,
+            items,
+            |t, id, out| decompose_segment(&ends(t), id, out),
+            filter,
+        );
         plan.stats.build_s = start.elapsed().as_secs_f64();
         plan
     }
@@ -208,7 +226,7 @@ impl SpanPlan {
         frame: LightFrame,
         opts: &RobOptions,
         items: &[T],
-        cut: fn(&T, u32, &mut Vec<Piece>) -> AxisContact,
+        cut: impl Fn(&T, u32, &mut Vec<Piece>) -> AxisContact + Sync,
         filter: Option<&[DVec3]>,
     ) -> SpanPlan {
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
@@ -229,7 +247,7 @@ impl SpanPlan {
         let parts: Vec<Part> = items
             .par_chunks(CHUNK)
             .enumerate()
-            .map(|(ci, chunk)| scan.chunk(ci, chunk, cut))
+            .map(|(ci, chunk)| scan.chunk(ci, chunk, &cut))
             .collect();
         let g = gather(parts);
         let mut spans = g.spans;
@@ -504,7 +522,7 @@ impl Scan<'_> {
         &self,
         ci: usize,
         chunk: &[T],
-        cut: fn(&T, u32, &mut Vec<Piece>) -> AxisContact,
+        cut: &impl Fn(&T, u32, &mut Vec<Piece>) -> AxisContact,
     ) -> Part {
         let mut part = Part {
             pieces: Vec::with_capacity(chunk.len() * 2),

@@ -187,8 +187,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                         .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
                         .as_slice()
                 });
-                let (plan, shared) = crate::rob::events::plan(light, &occ, &opts.rob, filter);
-                drop(occ);
+                let (plan, shared) = crate::rob::events::plan(light, occ, &opts.rob, filter);
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
                     Box::new(EventClipper::new(rob, shared.clone(), rays))

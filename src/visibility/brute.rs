@@ -66,6 +66,11 @@ impl Brute {
         })
     }
 
+    /// The triangles it clips against (frame coordinates, edge-on ones dropped).
+    pub fn triangles(&self) -> &[[DVec3; 3]] {
+        &self.0.tris
+    }
+
     /// Number of triangles it clips against (edge-on ones excluded).
     pub fn triangle_count(&self) -> usize {
         self.0.tris.len()
