@@ -658,3 +658,121 @@ impl VisibleSet for EventClipper<'_> {
         self.rob.select_only(x)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::light::Emission;
+
+    fn light(a: DVec3, b: DVec3) -> LinearLight {
+        LinearLight::new(a, b, [1.0; 3], 1.0, Emission::Isotropic).unwrap()
+    }
+
+    /// The 12 triangles of an axis-aligned box, outward.
+    fn cube(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
+        let p = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        };
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        quads
+            .iter()
+            .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
+            .collect()
+    }
+
+    #[test]
+    fn a_cube_welds_to_its_twelve_edges_and_drops_the_six_diagonals() {
+        let l = light(DVec3::new(-1.0, 0.3, 3.0), DVec3::new(1.0, 0.2, 3.1));
+        let frame = LightFrame::new(&l);
+        let tris: Vec<[DVec3; 3]> = cube(DVec3::splat(-0.5), DVec3::splat(0.5))
+            .iter()
+            .map(|t| t.map(|p| frame.to_frame(p)))
+            .collect();
+        let (es, verts, faces) = EdgeSet::new(tris);
+        assert_eq!((es.faces, es.welded, es.len()), (12, 18, 12));
+        assert_eq!((verts.len(), faces.len()), (8, 12));
+        assert!(es.recs.iter().all(|r| r.faces == 2));
+        // Two copies of the cube: every edge has four faces, none is flat (two pairs on
+        // one plane is not a flat pair), and nothing is welded across the copies' corners
+        // but the shared points themselves.
+        let mut two: Vec<[DVec3; 3]> = cube(DVec3::splat(-0.5), DVec3::splat(0.5));
+        two.extend(cube(DVec3::splat(-0.5), DVec3::splat(0.5)));
+        let (es, verts, _) =
+            EdgeSet::new(two.iter().map(|t| t.map(|p| frame.to_frame(p))).collect());
+        assert_eq!((es.welded, es.len(), verts.len()), (18, 18, 8));
+        assert!(es.recs.iter().all(|r| r.faces == 4));
+        assert_eq!(es.more.len(), 18 * 2);
+    }
+
+    #[test]
+    fn the_horizon_keeps_the_light_above_the_receivers_plane() {
+        let l = light(DVec3::new(0.0, 0.0, -1.0), DVec3::new(0.0, 0.0, 1.0));
+        let frame = LightFrame::new(&l);
+        let p = frame.to_frame(DVec3::new(1.0, 0.0, 0.0));
+        // A normal tilted up: the plane through P with normal (1, 0, 1) / sqrt 2 meets the
+        // axis at z = 1, so the light is below it (an empty part)...
+        let (lo, hi) = horizon(&frame, p, DVec3::new(1.0, 0.0, 1.0).normalize());
+        assert!(hi <= lo, "{lo} {hi}");
+        // ... and with (-1, 0, 1) / sqrt 2 it meets the axis at z = -1: all of it above.
+        let (lo, hi) = horizon(&frame, p, DVec3::new(-1.0, 0.0, 1.0).normalize());
+        assert!((lo + 1.0).abs() < 1e-15 && hi == 1.0, "{lo} {hi}");
+        // Facing the light's middle: above z > 0 only when tilted up by 45 degrees.
+        let (lo, hi) = horizon(&frame, p, DVec3::new(-1.0, 0.0, 1.0).normalize());
+        assert!(lo <= 0.0 && hi == 1.0);
+    }
+
+    /// An occlusion ray that always answers "visible": the self-check catches it wherever
+    /// the light has two levels (every receiver in penumbra), and the triangle path answers
+    /// those receivers exactly. (Where the light has one level the one ray is trusted: a
+    /// receiver in umbra would be told lit.)
+    struct Liar;
+    impl Occlusion for Liar {
+        fn occluded(&self, _: DVec3, _: DVec3, _: (u32, u32)) -> Option<bool> {
+            Some(false)
+        }
+    }
+
+    #[test]
+    fn a_failed_self_check_falls_back_to_the_exact_path() {
+        let l = light(DVec3::new(-1.0, 0.0, 2.0), DVec3::new(1.0, 0.0, 2.0));
+        let occ =
+            Occluders::from_triangles(cube(DVec3::new(-0.3, -0.3, 0.8), DVec3::new(0.3, 0.3, 1.2)));
+        let (plan, shared) = super::plan(&l, occ.clone(), &RobOptions::default(), None);
+        let lying = EventClipper::new(plan.cells(0..plan.sectors()), shared, Some(&Liar));
+        let exact = Brute::new(&l, &occ);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let mut c = QueryCounters::default();
+        let mut partial = 0;
+        for i in 0..40 {
+            // Receivers on a line under the box, from umbra to lit.
+            let x = DVec3::new(-0.05 * i as f64, 0.1, 0.0);
+            exact.visible(x, &mut b, &mut QueryCounters::default());
+            let m: f64 = b.iter().map(|iv| iv[1] - iv[0]).sum();
+            if !(m > 0.0 && m < 1.0) {
+                continue;
+            }
+            partial += 1;
+            lying.visible(x, &mut a, &mut c);
+            let d: f64 = a
+                .iter()
+                .flatten()
+                .zip(b.iter().flatten())
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(a.len() == b.len() && d < 1e-9, "x {x}: {a:?} against {b:?}");
+        }
+        assert!(partial > 5, "{partial}");
+        assert!(c.fallbacks as usize >= partial, "{c:?}");
+    }
+}
