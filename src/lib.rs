@@ -36,8 +36,8 @@
 //!     let method = Method::of_scene(&scene);
 //!     let (frame, report) = render(&scene, &method, 1, &|_| {})?;
 //!     assert_eq!(frame.pixels.len(), 48 * 36);
-//!     // The box shadows part of the floor: its silhouette edges step the depth there.
-//!     assert!(report.shadows.counters.events > 0);
+//!     // The box stands in receivers' light: candidates passed the buffer's five formulas.
+//!     assert!(report.shadows.counters.passed > 0);
 //!     // PNG (8-bit sRGB) or EXR (linear float), by the extension; exposure 0 stops.
 //!     let path = std::env::temp_dir().join("penumbra-example.png");
 //!     frame.write(&path, 0.0)?;

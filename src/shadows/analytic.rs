@@ -33,6 +33,13 @@ const CHUNK: usize = 256;
 /// in the result.
 pub const CELL_BUDGET_BYTES: usize = 8 << 20;
 
+/// Under `Selection::Events`, a light (or row) with fewer occluder triangles than this is
+/// answered by the triangle buffer: there clipping its few candidates costs less than the
+/// events method's occlusion ray (scenes/sample-b.toml, 114 triangles: ratio to 16 rays
+/// 0.27 with the triangle buffer, 0.41 with events; the F-16's 4,592: 1.42 against 0.88,
+/// docs/results.md). Both are exact, so the choice changes only the time.
+pub const EVENTS_MIN_TRIANGLES: usize = 1024;
+
 /// Analytic shadows of `receivers` in memory that does not grow with the number of
 /// lights: one light at a time, its occluders gathered (`occluders_for`, less the surfaces
 /// that hold it, `mounted`), its clipper built (`build_clipper`), every receiver queried
@@ -157,6 +164,12 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             self.build_s += t.elapsed().as_secs_f64();
             self.query(receivers, group, &members, None, None);
             return Ok(());
+        };
+        // A light with few occluders takes the triangle buffer even under the events
+        // method: its few clips cost less than the events method's occlusion ray.
+        let selection = match selection {
+            Selection::Events if occ.len() < EVENTS_MIN_TRIANGLES => Selection::Rob,
+            s => s,
         };
         let stats = match selection {
             Selection::Rob => {

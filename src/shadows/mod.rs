@@ -72,12 +72,12 @@ pub enum Selection {
 impl Selection {
     /// Every method, in report order.
     pub const ALL: [Selection; 6] = [
+        Selection::Events,
         Selection::Rob,
         Selection::LightBuffer,
         Selection::Grid,
         Selection::Combined,
         Selection::Brute,
-        Selection::Events,
     ];
 
     /// The selection of every analytic command but `stats` (the paper's comparison of
@@ -107,7 +107,7 @@ impl std::str::FromStr for Selection {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| {
-                format!("unknown method `{s}`: expected rob, lightbuffer, grid, combined, brute or events")
+                format!("unknown method `{s}`: expected events, rob, lightbuffer, grid, combined or brute")
             })
     }
 }
@@ -239,7 +239,8 @@ impl Method {
                     ),
                     Selection::Brute => "every triangle, no structure".to_string(),
                     Selection::Events => format!(
-                        "silhouette events on an edge buffer, {} x {} cells, back-face culling {}",
+                        "silhouette events on an edge buffer (the triangle buffer for a light with under {} occluders), {} x {} cells, back-face culling {}",
+                        analytic::EVENTS_MIN_TRIANGLES,
                         opts.rob.sectors,
                         opts.rob.bands,
                         if opts.rob.cull { "on" } else { "off" }
