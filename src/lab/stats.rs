@@ -20,6 +20,8 @@
 //! - `intersecting`: candidates whose clip returned a hidden interval of positive length,
 //!   i.e. that meet the receiver's light triangle (`QueryCounters::clipped`), counted until
 //!   the light is fully hidden and the query stops.
+//! - For `events` (the edge buffer, `rob::events`) the same columns count edges: entries
+//!   read, edges that pass the five formulas, and edges that cross the light plane.
 //!
 //! Correctness on the fly: every row's irradiance is compared with the reference buffer's
 //! (`max_abs_diff`, and `max_rel_diff` relative to the largest irradiance of the
@@ -458,7 +460,7 @@ pub fn measure(shared: &Shared, opts: &StatsOptions) -> Result<(Vec<Row>, usize)
     for ((run, (e, c, bytes)), reps) in opts.runs.iter().zip(results).zip(times) {
         let t = PhaseTimes::median(&reps);
         let selected_per_px = match run.selection {
-            Selection::Rob => c.passed as f64 / px,
+            Selection::Rob | Selection::Events => c.passed as f64 / px,
             _ => c.tested as f64 / px,
         };
         rows.push(Row {
