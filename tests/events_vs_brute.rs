@@ -42,61 +42,7 @@ fn light(a: DVec3, b: DVec3) -> LinearLight {
 /// A closed, outward-oriented icosphere (subdivided `k` times), its vertices shared
 /// exactly between faces (after rounding to f32, once per vertex).
 fn icosphere(c: DVec3, r: f64, k: u32) -> Vec<[DVec3; 3]> {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<DVec3> = [
-        (-1.0, t, 0.0),
-        (1.0, t, 0.0),
-        (-1.0, -t, 0.0),
-        (1.0, -t, 0.0),
-        (0.0, -1.0, t),
-        (0.0, 1.0, t),
-        (0.0, -1.0, -t),
-        (0.0, 1.0, -t),
-        (t, 0.0, -1.0),
-        (t, 0.0, 1.0),
-        (-t, 0.0, -1.0),
-        (-t, 0.0, 1.0),
-    ]
-    .iter()
-    .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
-    .collect();
-    let mut f: Vec<[usize; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..k {
-        let mut mid = std::collections::HashMap::new();
-        let mut m = |a: usize, b: usize, v: &mut Vec<DVec3>| -> usize {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                v.push(((v[a] + v[b]) / 2.0).normalize());
-                v.len() - 1
-            })
-        };
-        let mut g = Vec::new();
-        for [a, b, cc] in f {
-            let (ab, bc, ca) = (m(a, b, &mut v), m(b, cc, &mut v), m(cc, a, &mut v));
-            g.extend([[a, ab, ca], [b, bc, ab], [cc, ca, bc], [ab, bc, ca]]);
-        }
-        f = g;
-    }
+    let (v, f) = common::unit_icosphere(k);
     let v: Vec<DVec3> = v.iter().map(|&p| f32ed(c + r * p)).collect();
     f.iter().map(|t| t.map(|i| v[i])).collect()
 }

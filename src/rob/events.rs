@@ -276,9 +276,17 @@ enum Fallback {
     SelfCheck,
 }
 
+/// A run of one level between two event heights: (lo, hi, level).
+type Run = (f64, f64, i32);
+
+/// An event: (height, step).
+type Event = (f64, i32);
+
 thread_local! {
-    /// A query's events (z, step): reused, so that a query allocates nothing once grown.
-    static EVENTS: RefCell<Vec<(f64, i32)>> = const { RefCell::new(Vec::new()) };
+    /// A query's events (z, step) and level runs: reused, so that a query allocates
+    /// nothing once they have grown.
+    static SCRATCH: RefCell<(Vec<Event>, Vec<Run>)> =
+        const { RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// What the events clipper of one light keeps beside its buffer, shared by every range of
@@ -425,12 +433,13 @@ impl EventClipper<'_> {
         if self.shared.edges.touches.iter().any(|&z| z > zl && z < zh) {
             return Err(Fallback::Degenerate);
         }
-        EVENTS.with_borrow_mut(|events| {
+        SCRATCH.with_borrow_mut(|(events, runs)| {
             events.clear();
             self.edge_events(&lp, p, (zl, zh), events, c)?;
             self.pierce_events(p, (zl, zh), events, c)?;
             events.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-            self.decide(x, own, &lp, (zl, zh), events, out, c)
+            levels(events, (zl, zh), runs);
+            self.decide(x, own, &lp, runs, out, c)
         })
     }
 
@@ -544,38 +553,17 @@ impl EventClipper<'_> {
         Ok(())
     }
 
-    /// From the sorted events: the lowest level's intervals, confirmed by one ray and
-    /// checked by another; `out` in frame z.
-    #[allow(clippy::too_many_arguments)]
+    /// From the level runs: the lowest level's intervals, confirmed by one ray and checked
+    /// by another; `out` in frame z.
     fn decide(
         &self,
         x: DVec3,
         own: (u32, u32),
         lp: &LightPlane,
-        (zl, zh): (f64, f64),
-        events: &[(f64, i32)],
+        runs: &[Run],
         out: &mut Vec<[f64; 2]>,
         c: &mut QueryCounters,
     ) -> Result<(), Fallback> {
-        // Levels between consecutive event heights: (lo, hi, level).
-        let mut level = 0i32;
-        let mut at = zl;
-        let mut runs: Vec<(f64, f64, i32)> = Vec::with_capacity(events.len() + 1);
-        let mut i = 0;
-        while i <= events.len() {
-            let z = if i < events.len() { events[i].0 } else { zh };
-            if z > at {
-                match runs.last_mut() {
-                    Some(r) if r.2 == level && r.1 == at => r.1 = z,
-                    _ => runs.push((at, z, level)),
-                }
-                at = z;
-            }
-            if i < events.len() {
-                level += events[i].1;
-            }
-            i += 1;
-        }
         if runs.is_empty() {
             return Ok(());
         }
@@ -613,6 +601,27 @@ impl EventClipper<'_> {
             }
         }
         Ok(())
+    }
+}
+
+/// The runs of one level between consecutive heights of the sorted `events` over [zl, zh],
+/// adjacent runs of one level merged, into `runs` (cleared first).
+fn levels(events: &[(f64, i32)], (zl, zh): (f64, f64), runs: &mut Vec<Run>) {
+    runs.clear();
+    let mut level = 0i32;
+    let mut at = zl;
+    for i in 0..=events.len() {
+        let z = events.get(i).map_or(zh, |e| e.0);
+        if z > at {
+            match runs.last_mut() {
+                Some(r) if r.2 == level && r.1 == at => r.1 = z,
+                _ => runs.push((at, z, level)),
+            }
+            at = z;
+        }
+        if let Some(e) = events.get(i) {
+            level += e.1;
+        }
     }
 }
 

@@ -173,12 +173,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         };
         let stats = match selection {
             Selection::Rob => {
-                let nr = self.nr;
-                let filter = Rob::filters(&occ, nr).then(|| {
-                    self.points
-                        .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
-                        .as_slice()
-                });
+                let filter = self.filter_points(&occ, receivers);
                 let plan = SpanPlan::new_owned(light, occ, &opts.rob, filter);
                 if plan.is_empty() {
                     self.build_s += t.elapsed().as_secs_f64();
@@ -195,11 +190,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             Selection::Events => {
                 // Never skipped for an empty edge buffer: a face wider than every light
                 // triangle hides without an edge inside one.
-                let filter = Rob::filters(&occ, self.nr).then(|| {
-                    self.points
-                        .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
-                        .as_slice()
-                });
+                let filter = self.filter_points(&occ, receivers);
                 let (plan, shared) = crate::rob::events::plan(light, occ, &opts.rob, filter);
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
@@ -233,6 +224,16 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             });
         }
         Ok(())
+    }
+
+    /// The receivers' points where a buffer over `occ` is filtered to them
+    /// (`Rob::filters`), gathered once for every light.
+    fn filter_points(&self, occ: &Occluders, receivers: &[Receiver]) -> Option<&[DVec3]> {
+        Rob::filters(occ, self.nr).then(|| {
+            self.points
+                .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
+                .as_slice()
+        })
     }
 
     /// Lays out the plan's cells a range of sectors at a time (within the pass's cell
