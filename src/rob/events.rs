@@ -333,7 +333,7 @@ pub fn plan(
     let triangles = occ.len();
     drop(occ);
     let (edges, verts, faces) = EdgeSet::new(tris);
-    let mut plan = SpanPlan::of_items(frame, &edges.recs, |r| [r.u, r.v], opts, filter);
+    let mut plan = SpanPlan::of_segments(frame, &edges.recs, |r| [r.u, r.v], opts, filter);
     // The cells name the edge itself, not its piece: the query then reads one record a
     // candidate, and the pieces are not kept.
     let pieces = std::mem::take(&mut plan.pieces);

@@ -185,22 +185,12 @@ impl SpanPlan {
         plan
     }
 
-    /// The plan over segments already in `frame` (the mesh edges of `rob::events`): each
-    /// segment cut as a piece whose two bounding edges are the segment itself
-    /// (`pieces::decompose_segment`), its spans and cells made as a triangle's are, so that
-    /// a receiver's walk yields the segments that can cross its light triangle.
-    pub fn of_segments(
-        frame: LightFrame,
-        segments: &[[DVec3; 2]],
-        opts: &RobOptions,
-        filter: Option<&[DVec3]>,
-    ) -> SpanPlan {
-        Self::of_items(frame, segments, |s| *s, opts, filter)
-    }
-
-    /// `of_segments` over items that hold a segment (`ends` gives it), without a copy of
-    /// the segments.
-    pub(crate) fn of_items<T: Sync>(
+    /// The plan over segments already in `frame` (the mesh edges of `rob::events`, each
+    /// item's ends given by `ends`, so the segments are not copied): each segment cut as a
+    /// piece whose two bounding edges are the segment itself (`pieces::decompose_segment`),
+    /// its spans and cells made as a triangle's are, so that a receiver's walk yields the
+    /// segments that can cross its light triangle.
+    pub(crate) fn of_segments<T: Sync>(
         frame: LightFrame,
         items: &[T],
         ends: fn(&T) -> [DVec3; 2],

@@ -180,12 +180,8 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                     self.query(receivers, group, &members, None, None);
                     return Ok(());
                 }
-                let mut build_s = t.elapsed().as_secs_f64();
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet> { Box::new(rob) };
-                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s, &wrap);
-                b.build_s = build_s;
-                self.build_s += build_s;
-                Some(b)
+                Some(self.query_plan(receivers, group, &members, &plan, t, &wrap))
             }
             Selection::Events => {
                 // Never skipped for an empty edge buffer: a face wider than every light
@@ -196,11 +192,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
                     Box::new(EventClipper::new(rob, shared.clone(), rays))
                 };
-                let mut build_s = t.elapsed().as_secs_f64();
-                let mut b = self.query_plan(receivers, group, &members, &plan, &mut build_s, &wrap);
-                b.build_s = build_s;
-                self.build_s += build_s;
-                Some(b)
+                Some(self.query_plan(receivers, group, &members, &plan, t, &wrap))
             }
             _ => {
                 let c = build_clipper(light, &occ, selection, opts, None)?;
@@ -237,17 +229,20 @@ impl<'p, 'a> Accumulator<'p, 'a> {
     }
 
     /// Lays out the plan's cells a range of sectors at a time (within the pass's cell
-    /// budget), each range queried by the receivers that read it; adds the layout time to
-    /// `build_s` and returns the build's statistics (the most bytes held at once).
+    /// budget), each range wrapped into its clipper by `wrap` and queried by the receivers
+    /// that read it; returns the build's statistics (the most bytes held at once), with the
+    /// build time since `t` (the gathering and the plan) plus the layouts, which it also
+    /// adds to the pass's.
     fn query_plan<'w>(
         &mut self,
         receivers: &[Receiver],
         group: &LightGroup,
         members: &[Member],
         plan: &SpanPlan,
-        build_s: &mut f64,
+        t: Instant,
         wrap: &dyn Fn(Rob) -> Box<dyn VisibleSet + 'w>,
     ) -> BuildStats {
+        let mut build_s = t.elapsed().as_secs_f64();
         let ranges = plan.ranges(self.pass.cell_budget_bytes / ENTRY_BYTES);
         // Receivers by the range of the sector they read, in receiver order; a point on the
         // axis reads no cell and goes to the first range.
@@ -274,7 +269,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         for (range, who) in ranges.iter().zip(&by_range) {
             let t = Instant::now();
             let rob = plan.cells(range.clone());
-            *build_s += t.elapsed().as_secs_f64();
+            build_s += t.elapsed().as_secs_f64();
             held = held.max(rob.stats().bytes);
             let clipper = wrap(rob);
             let who = (ranges.len() > 1).then_some(who.as_slice());
@@ -283,6 +278,8 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         let mut b = plan.stats().clone();
         b.bytes = held;
         b.groups = ranges.len();
+        b.build_s = build_s;
+        self.build_s += build_s;
         b
     }
 
