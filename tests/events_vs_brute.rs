@@ -83,6 +83,11 @@ struct Seen {
     partial: usize,
     events: u64,
     fallbacks: u64,
+    /// Entries of the buffers built for any point, of those built for the receivers
+    /// (receiver and wedge filters), and those the wedge filter left out of the latter.
+    entries: usize,
+    entries_filtered: usize,
+    thinned: usize,
 }
 
 /// The light part (in s) above the plane through `x` with normal `n`.
@@ -123,10 +128,24 @@ fn agree(
             cull,
             outside: xs.iter().map(|x| x.0).collect(),
         };
-        let ev = EventClipper::build(l, occ, &opts);
+        // Built for any point, and for these receivers only (the cells filtered to them,
+        // as a render builds them).
+        let at: Vec<DVec3> = xs.iter().map(|x| x.0).collect();
+        let evs = [
+            EventClipper::build(l, occ, &opts),
+            EventClipper::build_for(l, occ, &opts, &at),
+        ];
+        seen.entries += evs[0].build_stats().entries;
+        seen.entries_filtered += evs[1].build_stats().entries;
+        seen.thinned += evs[1].build_stats().thinned;
+        assert_eq!(
+            evs[0].build_stats().thinned,
+            0,
+            "{label}: thinned unfiltered"
+        );
         let mut c = QueryCounters::default();
         let mut ve = Vec::new();
-        for &(x, n) in xs {
+        for (&(x, n), ev) in xs.iter().flat_map(|x| evs.iter().map(move |e| (x, e))) {
             brute.visible(x, &mut vb, &mut QueryCounters::default());
             ev.visible_from(x, n, (u32::MAX, u32::MAX), &mut ve, &mut c, &mut Vec::new());
             let (want, got) = match n {
@@ -222,6 +241,15 @@ fn closed_meshes_culled_or_not_and_pierced() {
             cull,
         );
         assert_exercised("spheres", &s, 0.01);
+        // Smooth closed meshes: most edges are a silhouette from few receivers, so the
+        // wedge filter must have left a good part out, or the filtered buffers went
+        // untested.
+        assert!(
+            s.thinned * 10 >= s.entries_filtered,
+            "spheres cull {cull}: the wedge filter left out {} entries, {} kept",
+            s.thinned,
+            s.entries_filtered
+        );
     }
 }
 

@@ -100,8 +100,13 @@ impl RenderReport {
                     );
                 }
                 Some(b) => {
+                    let thinned = if b.thinned > 0 {
+                        format!(" ({} left out by the wedge filter)", b.thinned)
+                    } else {
+                        String::new()
+                    };
                     s += &format!(
-                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces, {} spans, {} entries in {} cells, {:.1} MiB, built in {:.3} s\n",
+                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces, {} spans, {} entries{} in {} cells, {:.1} MiB, built in {:.3} s\n",
                         i + 1,
                         b.triangles,
                         b.culled,
@@ -109,6 +114,7 @@ impl RenderReport {
                         b.pieces,
                         b.spans,
                         b.entries,
+                        thinned,
                         b.cells_filled,
                         b.bytes as f64 / (1 << 20) as f64,
                         b.build_s

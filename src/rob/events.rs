@@ -333,7 +333,10 @@ pub fn plan(
     let triangles = occ.len();
     drop(occ);
     let (edges, verts, faces) = EdgeSet::new(tris);
-    let mut plan = SpanPlan::of_segments(frame, &edges.recs, |r| [r.u, r.v], opts, filter);
+    let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
+    let mut boxes = filter.map(|rs| ReceiverBoxes::of(&frame, rs, n, m));
+    let r_max = boxes.as_mut().map(|b| std::mem::take(&mut b.r_max));
+    let mut plan = SpanPlan::of_segments(frame, &edges.recs, |r| [r.u, r.v], opts, r_max);
     // The cells name the edge itself, not its piece: the query then reads one record a
     // candidate, and the pieces are not kept.
     let pieces = std::mem::take(&mut plan.pieces);
@@ -341,6 +344,10 @@ pub fn plan(
         .par_iter_mut()
         .for_each(|s| s.entry.piece = pieces.get(s.entry.piece).tri);
     drop(pieces);
+    if let Some(boxes) = boxes {
+        let recs = &edges.recs;
+        plan.retain_entries(|e| boxes.may_be_silhouette(&recs[e as usize]));
+    }
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -353,6 +360,125 @@ pub fn plan(
         fallback: OnceLock::new(),
     };
     (plan, Arc::new(shared))
+}
+
+/// Bounds of the receivers that read each cell, as boxes in the axes of the cell's sector
+/// (radial, tangential, z about the sector's middle angle), for the wedge filter: an edge of
+/// two faces is a silhouette from P only where P is on the same side of both faces' planes
+/// taken with their faces' sides (module doc: the steps cancel otherwise), so an edge whose
+/// two planes' signs are fixed and opposite over a cell's box never carries an event for
+/// any receiver of the cell, and the cell need not store it.
+struct ReceiverBoxes {
+    /// Per cell: the box's centre (frame coordinates) and half extents along the axes;
+    /// None where no receiver reads the cell.
+    boxes: Vec<Option<(DVec3, DVec3)>>,
+    /// Per sector: (cos, sin) of its middle angle.
+    axes: Vec<(f64, f64)>,
+    m: u32,
+    /// The receiver filter, per cell the largest r of its receivers (`receiver_reach`,
+    /// computed in the same pass), until the plan takes it.
+    r_max: Vec<f64>,
+}
+
+/// The relative margin by which both planes' signs must be fixed over a box: the f64
+/// evaluation errs by some 1e-15 of |e| |w - u| |Q - u| (a cross product and a dot of
+/// differences, each correct to a few ulps of itself), and the box is widened by 1e-9 of
+/// its size and position for the receivers' rotation into it; 1e-9 is six orders above the
+/// first and keeps every decision certain at the cost of the thinnest wedges.
+const WEDGE_MARGIN: f64 = 1e-9;
+
+impl ReceiverBoxes {
+    fn of(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> ReceiverBoxes {
+        let axes: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                let t = std::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
+                (t.cos(), t.sin())
+            })
+            .collect();
+        let pts: Vec<(u32, f64, DVec3)> = rs
+            .par_iter()
+            .map(|&x| {
+                let p = frame.to_frame(x);
+                let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
+                let (c, s) = axes[(cell / m) as usize];
+                (
+                    cell,
+                    r,
+                    DVec3::new(p.x * c + p.y * s, p.y * c - p.x * s, p.z),
+                )
+            })
+            .collect();
+        let mut lohi = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); (n * m) as usize];
+        let mut r_max = vec![0.0f64; (n * m) as usize];
+        for (cell, r, q) in pts {
+            let b = &mut lohi[cell as usize];
+            *b = (b.0.min(q), b.1.max(q));
+            let rm = &mut r_max[cell as usize];
+            *rm = rm.max(r);
+        }
+        let boxes = lohi
+            .iter()
+            .enumerate()
+            .map(|(cell, &(lo, hi))| {
+                if !(lo.cmple(hi).all() && lo.is_finite() && hi.is_finite()) {
+                    return None;
+                }
+                let (c, s) = axes[cell / m as usize];
+                let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                let centre = DVec3::new(mid.x * c - mid.y * s, mid.x * s + mid.y * c, mid.z);
+                let pad = WEDGE_MARGIN * (centre.length() + half.length());
+                Some((centre, half + DVec3::splat(pad)))
+            })
+            .collect();
+        ReceiverBoxes {
+            boxes,
+            axes,
+            m,
+            r_max,
+        }
+    }
+
+    /// For edge `r`: a test of cells, false for a cell from no point of whose box `r` is a
+    /// silhouette (then no receiver of the cell gets a step from it). Always true but for
+    /// an edge of two faces.
+    fn may_be_silhouette<'b>(&'b self, r: &EdgeRec) -> impl Fn(usize) -> bool + 'b {
+        // Per face: n = e x (w - u), whose sign of n . (Q - u) is fixed and opposite for the
+        // two faces over a box where the edge is no silhouette; and the tolerance's scale.
+        let e = r.v - r.u;
+        let planes = (r.faces == 2).then(|| {
+            r.w.map(|w| {
+                let f = w - r.u;
+                (e.cross(f), WEDGE_MARGIN * e.length() * f.length())
+            })
+        });
+        let u = r.u;
+        move |cell: usize| {
+            let (Some(planes), Some((centre, half))) = (planes, self.boxes[cell]) else {
+                return true;
+            };
+            let (c, s) = self.axes[cell / self.m as usize];
+            let cu = centre - u;
+            let reach = cu.length() + half.length();
+            // +1 or -1 where the sign is fixed over the box, 0 where the box reaches the
+            // plane.
+            let sign = |(n, scale): (DVec3, f64)| -> i32 {
+                let mid = n.dot(cu);
+                let rad = half.x * (n.x * c + n.y * s).abs()
+                    + half.y * (n.y * c - n.x * s).abs()
+                    + half.z * n.z.abs();
+                let tol = scale * reach;
+                if mid - rad > tol {
+                    1
+                } else if mid + rad < -tol {
+                    -1
+                } else {
+                    0
+                }
+            };
+            let (s0, s1) = (sign(planes[0]), sign(planes[1]));
+            !(s0 != 0 && s1 != 0 && s0 != s1)
+        }
+    }
 }
 
 /// The events clipper of one light (or one range of its sectors): the edge buffer, what
@@ -373,6 +499,19 @@ impl<'a> EventClipper<'a> {
     /// The whole clipper of `light` over `occ`, with the exact segment test for its rays.
     pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> EventClipper<'a> {
         let (plan, shared) = plan(light, occ.clone(), opts, None);
+        EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
+    }
+
+    /// `build` for queries at the world points `receivers` only: the cells are filtered to
+    /// them (the receiver filter and the wedge filter, as a render builds them), so a
+    /// query elsewhere could miss events.
+    pub fn build_for(
+        light: &LinearLight,
+        occ: &Occluders,
+        opts: &RobOptions,
+        receivers: &[DVec3],
+    ) -> EventClipper<'a> {
+        let (plan, shared) = plan(light, occ.clone(), opts, Some(receivers));
         EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
     }
 

@@ -178,7 +178,9 @@ impl SpanPlan {
         let triangles = occ.len();
         drop(cull);
         drop(occ);
-        let mut plan = Self::from_items(frame, opts, &tris, decompose, filter);
+        let r_max =
+            filter.map(|rs| receiver_reach(&frame, rs, opts.sectors.max(1), opts.bands.max(1)));
+        let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max);
         plan.stats.triangles = triangles;
         plan.stats.culled = culled;
         plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -189,13 +191,15 @@ impl SpanPlan {
     /// item's ends given by `ends`, so the segments are not copied): each segment cut as a
     /// piece whose two bounding edges are the segment itself (`pieces::decompose_segment`),
     /// its spans and cells made as a triangle's are, so that a receiver's walk yields the
-    /// segments that can cross its light triangle.
+    /// segments that can cross its light triangle. `r_max`: the receiver filter, per cell
+    /// of `opts`' n x m the largest r of the receivers reading it (as `receiver_cell`
+    /// computes it), or None for a plan that serves any point.
     pub(crate) fn of_segments<T: Sync>(
         frame: LightFrame,
         items: &[T],
         ends: fn(&T) -> [DVec3; 2],
         opts: &RobOptions,
-        filter: Option<&[DVec3]>,
+        r_max: Option<Vec<f64>>,
     ) -> SpanPlan {
         let start = Instant::now();
         let mut plan = Self::from_items(
@@ -203,24 +207,23 @@ impl SpanPlan {
             opts,
             items,
             |t, id, out| decompose_segment(&ends(t), id, out),
-            filter,
+            r_max,
         );
         plan.stats.build_s = start.elapsed().as_secs_f64();
         plan
     }
 
     /// The scan of `items` (frame triangles or segments) cut into pieces by `cut`: the
-    /// receiver filter, the parallel scan-conversion, the spans gathered and sorted, and
+    /// receiver filter `r_max` (`receiver_reach`), the parallel scan-conversion, the spans gathered and sorted, and
     /// each cell's entry count. The statistics' triangle counts are the caller's to fill.
     fn from_items<T: Sync>(
         frame: LightFrame,
         opts: &RobOptions,
         items: &[T],
         cut: impl Fn(&T, u32, &mut Vec<Piece>) -> AxisContact + Sync,
-        filter: Option<&[DVec3]>,
+        r_max: Option<Vec<f64>>,
     ) -> SpanPlan {
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
-        let r_max = filter.map(|rs| receiver_reach(&frame, rs, n, m));
         let scan = Scan {
             n,
             m,
@@ -262,6 +265,7 @@ impl SpanPlan {
             pieces: g.decomposed,
             spans: spans.len(),
             entries: entries as usize,
+            thinned: 0,
             cells_filled,
             bytes: 0,
             groups: 0,
@@ -278,6 +282,7 @@ impl SpanPlan {
             r_max,
             pieces: Arc::new(g.pieces),
             axis_hits: Arc::new(g.axis_hits),
+            keep: None,
             stats,
         };
         plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
@@ -374,9 +379,10 @@ impl SpanPlan {
                 let mut fill: Vec<usize> = (0..mu)
                     .map(|j| cell_start[k * mu + j] as usize - base)
                     .collect();
-                for s in &self.spans[self.sector_start[i]..self.sector_start[i + 1]] {
+                for k in self.sector_start[i]..self.sector_start[i + 1] {
+                    let s = &self.spans[k];
                     for j in s.bands[0]..=s.bands[1] {
-                        if self.wanted(i * mu + j as usize, s.entry.r_min) {
+                        if self.stores(k, i, j) {
                             let at = &mut fill[j as usize];
                             if *at < r.len() {
                                 let e = &s.entry;
@@ -435,10 +441,7 @@ fn receiver_reach(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> Vec<f64> 
         .map(|ch| {
             let mut out: Vec<(u32, f64)> = Vec::new();
             for &x in ch {
-                let p = frame.to_frame(x);
-                let r = p.x.hypot(p.y);
-                // psi is not needed here: the cell only (Cyl would compute it).
-                let cell = cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m);
+                let (cell, r) = receiver_cell(frame.to_frame(x), n, m);
                 match out.last_mut() {
                     Some((c, rm)) if *c == cell => *rm = rm.max(r),
                     _ => out.push((cell, r)),
@@ -453,6 +456,14 @@ fn receiver_reach(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> Vec<f64> 
         *rm = rm.max(r);
     }
     r_max
+}
+
+/// The cell a query from frame point `p` reads, and its distance r from the axis, computed
+/// exactly as the query computes them (same hypot, same theta and haversine).
+pub(super) fn receiver_cell(p: DVec3, n: u32, m: u32) -> (u32, f64) {
+    let r = p.x.hypot(p.y);
+    // psi is not needed here: the cell only (Cyl would compute it).
+    (cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m), r)
 }
 
 /// Each sector's theta range, widened by SECTOR_PAD, with the directions of its ends.

@@ -185,8 +185,9 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             }
             Selection::Events => {
                 // Never skipped for an empty edge buffer: a face wider than every light
-                // triangle hides without an edge inside one.
-                let filter = self.filter_points(&occ, receivers);
+                // triangle hides without an edge inside one. Always filtered to the
+                // receivers: the wedge filter needs their cells' bounds.
+                let filter = Some(self.receiver_points(receivers));
                 let (plan, shared) = crate::rob::events::plan(light, occ, &opts.rob, filter);
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
@@ -221,11 +222,14 @@ impl<'p, 'a> Accumulator<'p, 'a> {
     /// The receivers' points where a buffer over `occ` is filtered to them
     /// (`Rob::filters`), gathered once for every light.
     fn filter_points(&self, occ: &Occluders, receivers: &[Receiver]) -> Option<&[DVec3]> {
-        Rob::filters(occ, self.nr).then(|| {
-            self.points
-                .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
-                .as_slice()
-        })
+        Rob::filters(occ, self.nr).then(|| self.receiver_points(receivers))
+    }
+
+    /// The receivers' points, gathered once for every light.
+    fn receiver_points(&self, receivers: &[Receiver]) -> &[DVec3] {
+        self.points
+            .get_or_init(|| receivers.par_iter().map(|r| r.x).collect())
+            .as_slice()
     }
 
     /// Lays out the plan's cells a range of sectors at a time (within the pass's cell

@@ -22,6 +22,9 @@ pub struct BuildStats {
     /// Entries stored over all cells (for the buffer, a span in each band it may reach;
     /// for a conventional method, a triangle in each list that holds it).
     pub entries: usize,
+    /// Entries the wedge filter left out (`rob::events`: in a cell, an edge that is a
+    /// silhouette from none of the cell's receivers); 0 for other structures.
+    pub thinned: usize,
     /// Cells with at least one entry.
     pub cells_filled: usize,
     /// Bytes held by the structure (cells, entries, pieces); for a buffer laid out a range
