@@ -36,6 +36,8 @@
 //! admit every edge that can cross a receiver's light triangle.
 
 use std::cell::RefCell;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
@@ -122,6 +124,32 @@ struct EdgeRec {
     more: u32,
 }
 
+/// The hasher of the weld's table: its keys are coordinate bits, so a multiply-rotate
+/// mix of each word spreads them enough (std's SipHash costs several times more, and the
+/// table is private to one build, so no input can choose its collisions to any gain: a
+/// collision costs time, never a wrong weld, as the keys themselves are compared).
+#[derive(Default)]
+struct WeldHasher(u64);
+
+impl Hasher for WeldHasher {
+    fn finish(&self) -> u64 {
+        (self.0 ^ (self.0 >> 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, w: u64) {
+        self.0 = (self.0 ^ w)
+            .wrapping_mul(0xBF58_476D_1CE4_E5B9)
+            .rotate_left(29);
+    }
+    fn write_usize(&mut self, w: usize) {
+        self.write_u64(w as u64);
+    }
+}
+
 /// Bit pattern of a frame point: welding is by exact coordinates (the same f32 vertex maps
 /// to the same frame point, as every vertex goes through one computation).
 fn key(p: DVec3) -> [u64; 3] {
@@ -154,51 +182,25 @@ impl EdgeSet {
             kept.push(i as u32);
         }
         es.faces = kept.len();
-        let corner = |c: u32| tris[kept[c as usize / 3] as usize][c as usize % 3];
-        // Weld: vertex ids by sorting the corners by a hash of their exact coordinates,
-        // then by the coordinates themselves within a run of equal hashes (so a collision
-        // never welds two points), ids in the coordinates' order.
-        let hash = |k: [u64; 3]| {
-            let mut h = 0x9E37_79B9_7F4A_7C15u64;
-            for w in k {
-                h = (h ^ w).wrapping_mul(0xBF58_476D_1CE4_E5B9).rotate_left(29);
-            }
-            h
-        };
-        let mut corners: Vec<(u64, u32)> = (0..3 * kept.len() as u32)
-            .into_par_iter()
-            .map(|c| (hash(key(corner(c))), c))
-            .collect();
-        corners.par_sort_unstable();
-        let mut id = vec![0u32; corners.len()];
+        // Weld: a vertex id per exact coordinates, in the order the faces first meet them
+        // (reading the faces in order, so the ids do not depend on the thread count).
+        let mut ids: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> =
+            HashMap::with_capacity_and_hasher(kept.len(), Default::default());
         let mut verts: Vec<DVec3> = Vec::new();
-        let mut a = 0;
-        while a < corners.len() {
-            let mut b = a + 1;
-            while b < corners.len() && corners[b].0 == corners[a].0 {
-                b += 1;
-            }
-            let run = &mut corners[a..b];
-            if run
-                .iter()
-                .any(|c| key(corner(c.1)) != key(corner(run[0].1)))
-            {
-                run.sort_unstable_by_key(|c| (key(corner(c.1)), c.1));
-            }
-            for k in 0..run.len() {
-                let p = corner(run[k].1);
-                if k == 0 || key(p) != key(corner(run[k - 1].1)) {
-                    verts.push(p);
-                }
-                id[run[k].1 as usize] = verts.len() as u32 - 1;
-            }
-            a = b;
-        }
-        drop(corners);
+        let fv: Vec<[u32; 3]> = kept
+            .iter()
+            .map(|&i| {
+                tris[i as usize].map(|p| {
+                    *ids.entry(key(p)).or_insert_with(|| {
+                        verts.push(p);
+                        verts.len() as u32 - 1
+                    })
+                })
+            })
+            .collect();
+        drop(ids);
         drop(tris);
-        let fv: Vec<[u32; 3]> = id.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         // Edges (lo, hi, opposite) sorted, grouped by (lo, hi).
-        drop(id);
         let mut half: Vec<(u32, u32, u32)> = fv
             .iter()
             .flat_map(|&v| {
