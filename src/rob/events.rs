@@ -60,9 +60,10 @@ use crate::visibility::{
 /// rotated coordinates.
 const FLAT: f64 = 1e-12;
 
-/// An orientation n . (w - P) within this fraction of |u - P| |v - P| |w - P| is not
-/// trusted to give its sign: the f64 evaluation errs by a few ulps of that product (16
-/// ulps covers the cross product, the dot and the differences).
+/// An orientation n . (P - u) (`FacePlane`) within this fraction of |v - u| |w - u| |P - u|
+/// is not trusted to give its sign: the f64 evaluation errs by a few ulps of that product
+/// (16 ulps covers the cross product of the differences, rounded once each, the difference
+/// P - u and the dot).
 const ORIENT_TOL: f64 = 16.0 * f64::EPSILON;
 
 /// An edge crossing the light plane within this many ulps of its coordinates from the
@@ -94,14 +95,14 @@ struct Pierce {
 }
 
 /// The mesh edges of one light's occluders that can carry an event, with their faces'
-/// opposite vertices, and the faces the light's axis meets.
+/// planes, and the faces the light's axis meets.
 #[derive(Debug, Default)]
 pub struct EdgeSet {
     /// The edges, indexed by edge id (the pieces' `tri`, and the cells' entries once
     /// `plan` has mapped them).
     recs: Vec<EdgeRec>,
-    /// The opposite vertices of a non-manifold edge's faces beyond its first two.
-    more: Vec<DVec3>,
+    /// The planes of a non-manifold edge's faces beyond its first two.
+    more: Vec<FacePlane>,
     pierces: Vec<Pierce>,
     /// Heights where the axis meets a face at an edge or vertex of it.
     touches: Vec<f64>,
@@ -111,17 +112,38 @@ pub struct EdgeSet {
     pub welded: usize,
 }
 
-/// One edge as a query reads it: its ends, and the opposite vertices of its first two faces
-/// (`faces` in all; the others at `EdgeSet::more[more..]`). 128 bytes, aligned: the ends,
-/// read for every candidate, fill one cache line, the faces the next.
+/// One edge as a query reads it: its ends, and the planes of its first two faces (`faces`
+/// in all; the others at `EdgeSet::more[more..]`). 128 bytes, aligned: the ends, read for
+/// every candidate, fill one cache line, the faces the next.
 #[repr(C, align(128))]
 #[derive(Clone, Copy, Debug)]
 struct EdgeRec {
     u: DVec3,
     v: DVec3,
-    w: [DVec3; 2],
+    planes: [FacePlane; 2],
     faces: u32,
     more: u32,
+}
+
+/// A face (u, v, w) on an edge (u, v) as its events need it: n = (v - u) x (w - u), and
+/// |v - u| |w - u|, the scale of the rounding error of n . (P - u). The sign of
+/// n . (P - u) is minus that of the orientation (u - P, v - P, w - P), which says on which
+/// side of the plane (P, u, v) the face lies (module doc), so the two faces of an edge give
+/// opposite steps from P (cancel) exactly where the signs differ.
+#[derive(Clone, Copy, Debug, Default)]
+struct FacePlane {
+    n: DVec3,
+    scale: f64,
+}
+
+impl FacePlane {
+    fn of(u: DVec3, v: DVec3, w: DVec3) -> FacePlane {
+        let (e, f) = (v - u, w - u);
+        FacePlane {
+            n: e.cross(f),
+            scale: e.length() * f.length(),
+        }
+    }
 }
 
 /// The hasher of the weld's table: its keys are coordinate bits, so a multiply-rotate
@@ -226,7 +248,9 @@ impl EdgeSet {
             }
             es.welded += 1;
             let (u, v) = (verts[lo as usize], verts[hi as usize]);
-            let mut opp = half[k..j].iter().map(|h| verts[h.2 as usize]);
+            let mut opp = half[k..j]
+                .iter()
+                .map(|h| FacePlane::of(u, v, verts[h.2 as usize]));
             if !(j - k == 2
                 && flat(
                     u,
@@ -235,12 +259,12 @@ impl EdgeSet {
                     verts[half[k + 1].2 as usize],
                 ))
             {
-                let w0 = opp.next().unwrap_or(u);
-                let w1 = opp.next().unwrap_or(u);
+                let p0 = opp.next().unwrap_or_default();
+                let p1 = opp.next().unwrap_or_default();
                 es.recs.push(EdgeRec {
                     u,
                     v,
-                    w: [w0, w1],
+                    planes: [p0, p1],
                     faces: (j - k) as u32,
                     more: es.more.len() as u32,
                 });
@@ -444,15 +468,9 @@ impl ReceiverBoxes {
     /// silhouette (then no receiver of the cell gets a step from it). Always true but for
     /// an edge of two faces.
     fn may_be_silhouette<'b>(&'b self, r: &EdgeRec) -> impl Fn(usize) -> bool + 'b {
-        // Per face: n = e x (w - u), whose sign of n . (Q - u) is fixed and opposite for the
+        // Per face: n (`FacePlane`), whose sign of n . (Q - u) is fixed and opposite for the
         // two faces over a box where the edge is no silhouette; and the tolerance's scale.
-        let e = r.v - r.u;
-        let planes = (r.faces == 2).then(|| {
-            r.w.map(|w| {
-                let f = w - r.u;
-                (e.cross(f), WEDGE_MARGIN * e.length() * f.length())
-            })
-        });
+        let planes = (r.faces == 2).then(|| r.planes.map(|f| (f.n, WEDGE_MARGIN * f.scale)));
         let u = r.u;
         move |cell: usize| {
             let (Some(planes), Some((centre, half))) = (planes, self.boxes[cell]) else {
@@ -608,25 +626,31 @@ impl EventClipper<'_> {
                 return true;
             }
             c.clipped += 1;
-            let (a, b) = (u - p, v - p);
-            let nrm = a.cross(b);
-            let ab2 = a.length_squared() * b.length_squared();
-            let mut step = 0i32;
-            let mut unsure = nrm.z == 0.0;
+            // The faces' sides of P: +1 per face with n . (P - u) > 0, -1 per other face.
+            let pu = p - u;
+            let pu2 = pu.length_squared();
+            let mut balance = 0i32;
+            let mut unsure = false;
             let faces = r.faces as usize;
             let extra = &edges.more[r.more as usize..r.more as usize + faces.saturating_sub(2)];
-            for &w in r.w[..faces.min(2)].iter().chain(extra) {
-                let cw = w - p;
-                let o = nrm.dot(cw);
-                if o * o <= ORIENT_TOL * ORIENT_TOL * ab2 * cw.length_squared() {
+            for f in r.planes[..faces.min(2)].iter().chain(extra) {
+                let o = f.n.dot(pu);
+                if o * o <= ORIENT_TOL * ORIENT_TOL * f.scale * f.scale * pu2 {
                     unsure = true;
                     break;
                 }
-                step += if (o > 0.0) == (nrm.z > 0.0) { 1 } else { -1 };
+                balance += if o > 0.0 { 1 } else { -1 };
             }
-            if step == 0 && !unsure {
+            if balance == 0 && !unsure {
                 return true;
             }
+            // The step: a face on the +z side of the plane (P, u, v) steps +1. That side is
+            // the one of orientation sign nz = ((u - P) x (v - P)).z, and a face's
+            // orientation sign is minus its n . (P - u).
+            let (a, b) = (u - p, v - p);
+            let nz = a.x * b.y - a.y * b.x;
+            unsure |= nz == 0.0;
+            let step = if nz > 0.0 { -balance } else { balance };
             // Where the edge crosses the light plane, and whether inside the triangle.
             let q = lp.in_plane(lp.edge_point_with(u, v, du, dv));
             let w = r_p - q[0];
