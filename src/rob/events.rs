@@ -478,7 +478,9 @@ impl ReceiverBoxes {
             };
             let (c, s) = self.axes[cell / self.m as usize];
             let cu = centre - u;
-            let reach = cu.length() + half.length();
+            // |Q - u| over the box, bounded by L1 norms (no square root a cell; the
+            // margin is then at most sqrt(3) larger).
+            let reach = cu.abs().element_sum() + half.element_sum();
             // +1 or -1 where the sign is fixed over the box, 0 where the box reaches the
             // plane.
             let sign = |(n, scale): (DVec3, f64)| -> i32 {
@@ -495,8 +497,8 @@ impl ReceiverBoxes {
                     0
                 }
             };
-            let (s0, s1) = (sign(planes[0]), sign(planes[1]));
-            !(s0 != 0 && s1 != 0 && s0 != s1)
+            let s0 = sign(planes[0]);
+            s0 == 0 || sign(planes[1]) != -s0
         }
     }
 }
