@@ -36,8 +36,6 @@
 //! admit every edge that can cross a receiver's light triangle.
 
 use std::cell::RefCell;
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
@@ -46,6 +44,7 @@ use rayon::prelude::*;
 
 use super::cells::{Rob, SpanPlan};
 use super::scan_conversion::RobOptions;
+use super::topology::Topology;
 use crate::light::LinearLight;
 use crate::visibility::axis::{classify, AxisContact, Contact};
 use crate::visibility::frame::{to_light_parameter, Cyl, LightFrame};
@@ -146,48 +145,32 @@ impl FacePlane {
     }
 }
 
-/// The hasher of the weld's table: its keys are coordinate bits, so a multiply-rotate
-/// mix of each word spreads them enough (std's SipHash costs several times more, and the
-/// table is private to one build, so no input can choose its collisions to any gain: a
-/// collision costs time, never a wrong weld, as the keys themselves are compared).
-#[derive(Default)]
-struct WeldHasher(u64);
-
-impl Hasher for WeldHasher {
-    fn finish(&self) -> u64 {
-        (self.0 ^ (self.0 >> 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-    fn write_u64(&mut self, w: u64) {
-        self.0 = (self.0 ^ w)
-            .wrapping_mul(0xBF58_476D_1CE4_E5B9)
-            .rotate_left(29);
-    }
-    fn write_usize(&mut self, w: usize) {
-        self.write_u64(w as u64);
-    }
-}
-
-/// Bit pattern of a frame point: welding is by exact coordinates (the same f32 vertex maps
-/// to the same frame point, as every vertex goes through one computation).
-fn key(p: DVec3) -> [u64; 3] {
-    // +0 and -0 weld together.
-    let b = |x: f64| (x + 0.0).to_bits();
-    [b(p.x), b(p.y), b(p.z)]
-}
-
 impl EdgeSet {
     /// The edges of frame triangles `tris` (the light's occluders, culled where valid),
-    /// with the faces taken as welded vertices and their ids (what the exact fallback is
-    /// made of, without a second copy of the triangles).
+    /// welded among themselves, with the faces taken as welded vertices and their ids
+    /// (what the exact fallback is made of, without a second copy of the triangles).
     pub fn new(tris: Vec<[DVec3; 3]>) -> (EdgeSet, Vec<DVec3>, Vec<[u32; 3]>) {
+        let mut topo = Topology::of(tris.iter().copied());
+        let ids: Vec<u32> = (0..tris.len() as u32).collect();
+        let verts = std::mem::take(&mut topo.pos);
+        EdgeSet::from_topology(&topo, verts, &tris, &ids)
+    }
+
+    /// The edges of the frame triangles `tris`, triangle i being face `ids[i]` of `topo`,
+    /// whose welded vertices in the same frame are `verts` (each computed as the
+    /// triangles' corners were, so equal to them bit for bit). Faces of zero area and
+    /// edge-on faces are left out, and so are edges with two faces left that are flat;
+    /// returns the edges, `verts`, and the faces kept as welded vertices.
+    pub fn from_topology(
+        topo: &Topology,
+        verts: Vec<DVec3>,
+        tris: &[[DVec3; 3]],
+        ids: &[u32],
+    ) -> (EdgeSet, Vec<DVec3>, Vec<[u32; 3]>) {
         let mut es = EdgeSet::default();
-        let mut kept: Vec<u32> = Vec::with_capacity(tris.len());
-        for (i, t) in tris.iter().enumerate() {
+        let mut on = vec![false; topo.faces()];
+        let mut fv: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
+        for (t, &f) in tris.iter().zip(ids) {
             let n = (t[1] - t[0]).cross(t[2] - t[0]);
             let scale = (t[1] - t[0]).length() * (t[2] - t[0]).length();
             if !(n.length() > FLAT * scale) {
@@ -201,76 +184,68 @@ impl EdgeSet {
                 (AxisContact::At(z), _) => es.touches.push(z),
                 _ => {}
             }
-            kept.push(i as u32);
+            on[f as usize] = true;
+            fv.push(topo.faces[f as usize]);
         }
-        es.faces = kept.len();
-        // Weld: a vertex id per exact coordinates, in the order the faces first meet them
-        // (reading the faces in order, so the ids do not depend on the thread count).
-        let mut ids: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> =
-            HashMap::with_capacity_and_hasher(kept.len(), Default::default());
-        let mut verts: Vec<DVec3> = Vec::new();
-        let fv: Vec<[u32; 3]> = kept
-            .iter()
-            .map(|&i| {
-                tris[i as usize].map(|p| {
-                    *ids.entry(key(p)).or_insert_with(|| {
-                        verts.push(p);
-                        verts.len() as u32 - 1
-                    })
+        es.faces = fv.len();
+        // Per edge, its faces kept: in parallel over fixed chunks of edges (so the output
+        // does not depend on the thread count), then joined.
+        const EDGES_A_CHUNK: usize = 1 << 14;
+        let parts: Vec<(Vec<EdgeRec>, Vec<FacePlane>, usize)> =
+            (0..topo.edges().div_ceil(EDGES_A_CHUNK))
+                .into_par_iter()
+                .map(|c| {
+                    let (mut recs, mut more, mut welded) = (Vec::new(), Vec::new(), 0);
+                    for k in c * EDGES_A_CHUNK..((c + 1) * EDGES_A_CHUNK).min(topo.edges()) {
+                        let sides = &topo.sides[topo.start[k] as usize..topo.start[k + 1] as usize];
+                        let kept = || {
+                            sides
+                                .iter()
+                                .filter(|s| on[s.0 as usize])
+                                .map(|s| verts[s.1 as usize])
+                        };
+                        let faces = kept().count();
+                        if faces == 0 {
+                            continue;
+                        }
+                        welded += 1;
+                        let (lo, hi) = topo.ends[k];
+                        let (u, v) = (verts[lo as usize], verts[hi as usize]);
+                        let mut opp = kept();
+                        let w0 = opp.next().unwrap_or(u);
+                        let w1 = opp.next().unwrap_or(u);
+                        if faces == 2 && flat(u, v, w0, w1) {
+                            continue;
+                        }
+                        recs.push(EdgeRec {
+                            u,
+                            v,
+                            planes: [
+                                FacePlane::of(u, v, w0),
+                                if faces >= 2 {
+                                    FacePlane::of(u, v, w1)
+                                } else {
+                                    FacePlane::default()
+                                },
+                            ],
+                            faces: faces as u32,
+                            more: more.len() as u32,
+                        });
+                        more.extend(opp.map(|w| FacePlane::of(u, v, w)));
+                    }
+                    (recs, more, welded)
                 })
-            })
-            .collect();
-        drop(ids);
-        drop(tris);
-        // Edges (lo, hi, opposite) sorted, grouped by (lo, hi).
-        let mut half: Vec<(u32, u32, u32)> = fv
-            .iter()
-            .flat_map(|&v| {
-                (0..3).map(move |k| {
-                    let (a, b, c) = (v[k], v[(k + 1) % 3], v[(k + 2) % 3]);
-                    (a.min(b), a.max(b), c)
-                })
-            })
-            .collect();
-        half.par_sort_unstable();
-        // Sized once (the edges are most of a light's memory): the number of (lo, hi) runs.
-        let runs = 1 + half
-            .windows(2)
-            .filter(|w| (w[0].0, w[0].1) != (w[1].0, w[1].1))
-            .count();
-        es.recs.reserve_exact(runs);
-        let mut k = 0;
-        while k < half.len() {
-            let (lo, hi, _) = half[k];
-            let mut j = k;
-            while j < half.len() && half[j].0 == lo && half[j].1 == hi {
-                j += 1;
-            }
-            es.welded += 1;
-            let (u, v) = (verts[lo as usize], verts[hi as usize]);
-            let mut opp = half[k..j]
-                .iter()
-                .map(|h| FacePlane::of(u, v, verts[h.2 as usize]));
-            if !(j - k == 2
-                && flat(
-                    u,
-                    v,
-                    verts[half[k].2 as usize],
-                    verts[half[k + 1].2 as usize],
-                ))
-            {
-                let p0 = opp.next().unwrap_or_default();
-                let p1 = opp.next().unwrap_or_default();
-                es.recs.push(EdgeRec {
-                    u,
-                    v,
-                    planes: [p0, p1],
-                    faces: (j - k) as u32,
-                    more: es.more.len() as u32,
-                });
-                es.more.extend(opp);
-            }
-            k = j;
+                .collect();
+        es.recs
+            .reserve_exact(parts.iter().map(|p| p.0.len()).sum::<usize>());
+        for (recs, more, welded) in parts {
+            let base = es.more.len() as u32;
+            es.recs.extend(recs.into_iter().map(|mut r| {
+                r.more += base;
+                r
+            }));
+            es.more.extend(more);
+            es.welded += welded;
         }
         (es, verts, fv)
     }
@@ -345,20 +320,38 @@ impl EventShared {
 }
 
 /// The first phase of the events clipper of `light` over `occ` (see `Rob::build_for` for
-/// `filter`): the edges, their buffer's plan, and what the ranges share.
+/// `filter`): the edges, their buffer's plan, and what the ranges share. With `topology`,
+/// the adjacency of the scene whose triangles `occ.face` numbers, the edges are taken from
+/// it; otherwise the occluders are welded here.
 pub fn plan(
     light: &LinearLight,
     occ: Occluders,
     opts: &RobOptions,
     filter: Option<&[DVec3]>,
+    topology: Option<&Topology>,
 ) -> (SpanPlan, Arc<EventShared>) {
     let start = Instant::now();
     let frame = LightFrame::new(light);
     let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
-    let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
+    let (tris, idx, culled) = occ.in_frame(&frame, light, cull.as_deref());
     let triangles = occ.len();
-    drop(occ);
-    let (edges, verts, faces) = EdgeSet::new(tris);
+    let (edges, verts, faces) = match (topology, occ.face.as_deref()) {
+        (Some(topo), Some(face)) if face.len() == occ.len() => {
+            let ids: Vec<u32> = idx.iter().map(|&i| face[i as usize]).collect();
+            let origin = occ.origin;
+            drop(occ);
+            let verts = topo
+                .pos
+                .par_iter()
+                .map(|&p| frame.to_frame_from(origin, p))
+                .collect();
+            EdgeSet::from_topology(topo, verts, &tris, &ids)
+        }
+        _ => {
+            drop(occ);
+            EdgeSet::new(tris)
+        }
+    };
     let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
     let mut boxes = filter.map(|rs| ReceiverBoxes::of(&frame, rs, n, m));
     let r_max = boxes.as_mut().map(|b| std::mem::take(&mut b.r_max));
@@ -520,20 +513,26 @@ impl<'a> EventClipper<'a> {
 
     /// The whole clipper of `light` over `occ`, with the exact segment test for its rays.
     pub fn build(light: &LinearLight, occ: &Occluders, opts: &RobOptions) -> EventClipper<'a> {
-        let (plan, shared) = plan(light, occ.clone(), opts, None);
+        let (plan, shared) = plan(light, occ.clone(), opts, None, None);
         EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
     }
 
     /// `build` for queries at the world points `receivers` only: the cells are filtered to
     /// them (the receiver filter and the wedge filter, as a render builds them), so a
-    /// query elsewhere could miss events.
+    /// query elsewhere could miss events; the edges come from an adjacency of `occ` in
+    /// world coordinates (`rob::topology`), as a render's come from the scene's.
     pub fn build_for(
         light: &LinearLight,
         occ: &Occluders,
         opts: &RobOptions,
         receivers: &[DVec3],
     ) -> EventClipper<'a> {
-        let (plan, shared) = plan(light, occ.clone(), opts, Some(receivers));
+        // The edges from an adjacency of the occluders in their own coordinates, as a
+        // render takes them from the scene's.
+        let topo = Topology::of(occ.tris.iter().copied());
+        let mut occ = occ.clone();
+        occ.face = Some((0..occ.len() as u32).collect());
+        let (plan, shared) = plan(light, occ, opts, Some(receivers), Some(&topo));
         EventClipper::new(plan.cells(0..plan.sectors()), shared, None)
     }
 
@@ -892,6 +891,47 @@ mod tests {
     }
 
     #[test]
+    fn a_light_takes_its_faces_edges_from_the_scenes_adjacency() {
+        // Two cubes; the light's occluders are the second only (face ids 12..24), one of
+        // its faces dropped as a culled face would be.
+        let l = light(DVec3::new(-1.0, 0.3, 3.0), DVec3::new(1.0, 0.2, 3.1));
+        let frame = LightFrame::new(&l);
+        let mut all = cube(DVec3::splat(-2.5), DVec3::splat(-1.5));
+        let second = cube(DVec3::splat(-0.5), DVec3::splat(0.5));
+        all.extend(second.iter().copied());
+        let topo = Topology::of(all.iter().copied());
+        let ids: Vec<u32> = (13..24).collect();
+        let tris: Vec<[DVec3; 3]> = ids
+            .iter()
+            .map(|&f| all[f as usize].map(|p| frame.to_frame(p)))
+            .collect();
+        let verts = topo.pos.iter().map(|&p| frame.to_frame(p)).collect();
+        let (es, _, faces) = EdgeSet::from_topology(&topo, verts, &tris, &ids);
+        let (alone, _, _) = EdgeSet::new(tris.clone());
+        // The same edges as welding the eleven faces alone: the open face's three edges
+        // (one its diagonal, now a boundary) have one face each.
+        assert_eq!(faces.len(), 11);
+        assert_eq!((es.welded, es.len()), (alone.welded, alone.len()));
+        let ends = |e: &EdgeSet| {
+            let mut v: Vec<([u64; 3], [u64; 3], u32)> = e
+                .recs
+                .iter()
+                .map(|r| {
+                    let (a, b) = (
+                        r.u.to_array().map(f64::to_bits),
+                        r.v.to_array().map(f64::to_bits),
+                    );
+                    (a.min(b), a.max(b), r.faces)
+                })
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(ends(&es), ends(&alone));
+        assert_eq!(es.recs.iter().filter(|r| r.faces == 1).count(), 3);
+    }
+
+    #[test]
     fn the_horizon_keeps_the_light_above_the_receivers_plane() {
         let l = light(DVec3::new(0.0, 0.0, -1.0), DVec3::new(0.0, 0.0, 1.0));
         let frame = LightFrame::new(&l);
@@ -924,7 +964,7 @@ mod tests {
         let l = light(DVec3::new(-1.0, 0.0, 2.0), DVec3::new(1.0, 0.0, 2.0));
         let occ =
             Occluders::from_triangles(cube(DVec3::new(-0.3, -0.3, 0.8), DVec3::new(0.3, 0.3, 1.2)));
-        let (plan, shared) = super::plan(&l, occ.clone(), &RobOptions::default(), None);
+        let (plan, shared) = super::plan(&l, occ.clone(), &RobOptions::default(), None, None);
         let lying = EventClipper::new(plan.cells(0..plan.sectors()), shared, Some(&Liar));
         let exact = Brute::new(&l, &occ);
         let (mut a, mut b) = (Vec::new(), Vec::new());

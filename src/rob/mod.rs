@@ -14,6 +14,7 @@ pub mod events;
 pub mod pieces;
 pub mod scan_conversion;
 pub mod shadowing;
+pub mod topology;
 
 pub use cells::{Rob, SpanPlan, ENTRY_BYTES};
 pub use scan_conversion::{RobOptions, FILTER_RECEIVERS_PER_TRIANGLE};

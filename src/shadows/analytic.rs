@@ -15,6 +15,7 @@ use super::{PassOptions, Receiver, Selection, SelectionOptions, ShadowResult, Sh
 use crate::conventional::{Combined, Grid, LightBuffer, ResolutionError};
 use crate::light::{Kernel, LightGeometry, LinearLight};
 use crate::rob::events::EventClipper;
+use crate::rob::topology::Topology;
 use crate::rob::{Rob, SpanPlan, ENTRY_BYTES};
 use crate::scene::{Mesh, Scene};
 use crate::specular::SpecularKernel;
@@ -116,6 +117,8 @@ struct Accumulator<'p, 'a> {
     done: u64,
     /// The receivers' points, gathered once, when the first buffer filters to them.
     points: std::sync::OnceLock<Vec<DVec3>>,
+    /// The scene's adjacency, made once, when the first events clipper is built.
+    topology: std::sync::OnceLock<Topology>,
 }
 
 impl<'p, 'a> Accumulator<'p, 'a> {
@@ -136,6 +139,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             counters: QueryCounters::default(),
             done: 0,
             points: std::sync::OnceLock::new(),
+            topology: std::sync::OnceLock::new(),
         }
     }
 
@@ -188,7 +192,11 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                 // triangle hides without an edge inside one. Always filtered to the
                 // receivers: the wedge filter needs their cells' bounds.
                 let filter = Some(self.receiver_points(receivers));
-                let (plan, shared) = crate::rob::events::plan(light, occ, &opts.rob, filter);
+                let topology = self
+                    .topology
+                    .get_or_init(|| Topology::of(Occluders::scene_triangles(scene)));
+                let (plan, shared) =
+                    crate::rob::events::plan(light, occ, &opts.rob, filter, Some(topology));
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
                     Box::new(EventClipper::new(rob, shared.clone(), rays))
@@ -736,11 +744,5 @@ pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver])
         };
         !corners.iter().all(|&q| sign * side(q) > eps)
     };
-    Occluders::from_mesh_refs(
-        scene
-            .meshes
-            .iter()
-            .filter(|m| (0..m.triangle_count()).any(|i| can_shadow(m, i))),
-        scene.origin,
-    )
+    Occluders::from_scene_where(scene, |m| (0..m.triangle_count()).any(|i| can_shadow(m, i)))
 }

@@ -56,6 +56,10 @@ pub fn without_holders(mut occ: Occluders, light: &LinearLight) -> Occluders {
     }
     occ.tris.retain(|_| *k.next().unwrap_or(&true));
     occ.mesh_of.retain(|_| *m.next().unwrap_or(&true));
+    if let Some(face) = occ.face.as_mut() {
+        let mut f = keep.iter();
+        face.retain(|_| *f.next().unwrap_or(&true));
+    }
     occ
 }
 

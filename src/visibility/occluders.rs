@@ -27,6 +27,10 @@ pub struct Occluders {
     /// Per mesh: Some(outward) when closed and consistently oriented (outward = positive
     /// signed volume); None for open geometry.
     pub orientation: Vec<Option<bool>>,
+    /// Per triangle, its index among all the scene's triangles (the order of
+    /// `from_scene`), where gathered from a scene by `from_scene_where`: the face id of
+    /// the scene's adjacency (`rob::topology`). None: no such index.
+    pub face: Option<Vec<u32>>,
 }
 
 fn to_d(p: [f32; 3]) -> DVec3 {
@@ -37,6 +41,39 @@ impl Occluders {
     /// All triangles of the scene's meshes, in world space.
     pub fn from_scene(scene: &Scene) -> Self {
         Self::from_meshes(&scene.meshes, scene.origin)
+    }
+
+    /// The triangles of the meshes of `scene` that `keep` accepts, with each triangle's
+    /// index among all the scene's triangles (`face`).
+    pub fn from_scene_where(scene: &Scene, keep: impl Fn(&Mesh) -> bool) -> Self {
+        let mut face = Vec::new();
+        let mut base = 0u32;
+        let kept: Vec<&Mesh> = scene
+            .meshes
+            .iter()
+            .filter(|m| {
+                let n = m.triangle_count() as u32;
+                let k = keep(m);
+                if k {
+                    face.extend(base..base + n);
+                }
+                base += n;
+                k
+            })
+            .collect();
+        let mut o = Self::from_mesh_refs(kept.into_iter(), scene.origin);
+        o.face = Some(face);
+        o
+    }
+
+    /// Every triangle of `scene`, in the order of `from_scene`, relative to its origin
+    /// (the f64 of the f32 vertices, as `from_scene` holds them), without a copy of them
+    /// all at once.
+    pub fn scene_triangles(scene: &Scene) -> impl Iterator<Item = [DVec3; 3]> + '_ {
+        scene
+            .meshes
+            .iter()
+            .flat_map(|m| (0..m.triangle_count()).map(move |i| m.triangle(i).map(to_d)))
     }
 
     /// All triangles of `meshes`, whose vertices are relative to `origin`.
@@ -71,6 +108,7 @@ impl Occluders {
             origin: DVec3::ZERO,
             mesh_of: vec![0; n],
             orientation: vec![None],
+            face: None,
         }
     }
 
