@@ -188,64 +188,64 @@ impl EdgeSet {
             fv.push(topo.faces[f as usize]);
         }
         es.faces = fv.len();
-        // Per edge, its faces kept: in parallel over fixed chunks of edges (so the output
-        // does not depend on the thread count), then joined.
-        const EDGES_A_CHUNK: usize = 1 << 14;
-        let parts: Vec<(Vec<EdgeRec>, Vec<FacePlane>, usize)> =
-            (0..topo.edges().div_ceil(EDGES_A_CHUNK))
-                .into_par_iter()
-                .map(|c| {
-                    let (mut recs, mut more, mut welded) = (Vec::new(), Vec::new(), 0);
-                    for k in c * EDGES_A_CHUNK..((c + 1) * EDGES_A_CHUNK).min(topo.edges()) {
-                        let sides = &topo.sides[topo.start[k] as usize..topo.start[k + 1] as usize];
-                        let kept = || {
-                            sides
-                                .iter()
-                                .filter(|s| on[s.0 as usize])
-                                .map(|s| verts[s.1 as usize])
-                        };
-                        let faces = kept().count();
-                        if faces == 0 {
-                            continue;
-                        }
-                        welded += 1;
-                        let (lo, hi) = topo.ends[k];
-                        let (u, v) = (verts[lo as usize], verts[hi as usize]);
-                        let mut opp = kept();
-                        let w0 = opp.next().unwrap_or(u);
-                        let w1 = opp.next().unwrap_or(u);
-                        if faces == 2 && flat(u, v, w0, w1) {
-                            continue;
-                        }
-                        recs.push(EdgeRec {
-                            u,
-                            v,
-                            planes: [
-                                FacePlane::of(u, v, w0),
-                                if faces >= 2 {
-                                    FacePlane::of(u, v, w1)
-                                } else {
-                                    FacePlane::default()
-                                },
-                            ],
-                            faces: faces as u32,
-                            more: more.len() as u32,
-                        });
-                        more.extend(opp.map(|w| FacePlane::of(u, v, w)));
-                    }
-                    (recs, more, welded)
-                })
-                .collect();
-        es.recs
-            .reserve_exact(parts.iter().map(|p| p.0.len()).sum::<usize>());
-        for (recs, more, welded) in parts {
-            let base = es.more.len() as u32;
-            es.recs.extend(recs.into_iter().map(|mut r| {
-                r.more += base;
-                r
-            }));
-            es.more.extend(more);
-            es.welded += welded;
+        // Per edge, the number of its faces kept (FLAT_EDGE where those are a flat pair),
+        // then the records of the edges that keep any, made in place in edge order: the
+        // records are most of a light's memory, so they are sized exactly, never grown.
+        const FLAT_EDGE: u32 = u32::MAX;
+        let kept = |k: usize| {
+            topo.sides[topo.start[k] as usize..topo.start[k + 1] as usize]
+                .iter()
+                .filter(|s| on[s.0 as usize])
+                .map(|s| verts[s.1 as usize])
+        };
+        let ends = |k: usize| {
+            let (lo, hi) = topo.ends[k];
+            (verts[lo as usize], verts[hi as usize])
+        };
+        let counts: Vec<u32> = (0..topo.edges())
+            .into_par_iter()
+            .map(|k| {
+                let faces = kept(k).count() as u32;
+                let mut opp = kept(k);
+                match (faces, opp.next(), opp.next()) {
+                    (2, Some(w0), Some(w1)) if flat(ends(k).0, ends(k).1, w0, w1) => FLAT_EDGE,
+                    _ => faces,
+                }
+            })
+            .collect();
+        // (edge, offset of its faces beyond two in `more`), for the edges given a record.
+        let mut made: Vec<(u32, u32)> = Vec::new();
+        let mut extra = 0u32;
+        for (k, &n) in counts.iter().enumerate() {
+            es.welded += (n > 0) as usize;
+            if n > 0 && n != FLAT_EDGE {
+                made.push((k as u32, extra));
+                extra += n.saturating_sub(2);
+            }
+        }
+        es.recs = made
+            .par_iter()
+            .map(|&(k, more)| {
+                let k = k as usize;
+                let (u, v) = ends(k);
+                let mut opp = kept(k).map(|w| FacePlane::of(u, v, w));
+                EdgeRec {
+                    u,
+                    v,
+                    planes: [
+                        opp.next().unwrap_or_default(),
+                        opp.next().unwrap_or_default(),
+                    ],
+                    faces: counts[k],
+                    more,
+                }
+            })
+            .collect();
+        es.more.reserve_exact(extra as usize);
+        for &(k, _) in made.iter().filter(|m| counts[m.0 as usize] > 2) {
+            let (u, v) = ends(k as usize);
+            es.more
+                .extend(kept(k as usize).skip(2).map(|w| FacePlane::of(u, v, w)));
         }
         (es, verts, fv)
     }
@@ -345,7 +345,12 @@ pub fn plan(
                 .par_iter()
                 .map(|&p| frame.to_frame_from(origin, p))
                 .collect();
-            EdgeSet::from_topology(topo, verts, &tris, &ids)
+            drop(idx);
+            let edges = EdgeSet::from_topology(topo, verts, &tris, &ids);
+            // The frame triangles are most of a light's memory at this point: freed
+            // before the scan (the fallback keeps the welded vertices and their ids).
+            drop(tris);
+            edges
         }
         _ => {
             drop(occ);
