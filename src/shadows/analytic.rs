@@ -41,6 +41,17 @@ pub const CELL_BUDGET_BYTES: usize = 8 << 20;
 /// docs/results.md). Both are exact, so the choice changes only the time.
 pub const EVENTS_MIN_TRIANGLES: usize = 1024;
 
+/// Under `Selection::Events`, a light's edge buffer is filtered to its receivers (the
+/// receiver filter and the wedge filter, `rob::events`) when there are at most this many
+/// receivers a gathered occluder triangle; otherwise only where the triangle buffer's rule
+/// (`Rob::filters`) would filter. The filters cost a pass over the receivers and a test of
+/// every entry a light, and pay where a pixel reads many entries. Compare ratios to 16
+/// rays, filtered / not (docs/performance-log.md): airplane-blocks (44 receivers a
+/// triangle) 0.73-0.76 / 0.61-0.67 and teapot-grid (36) 0.64-0.75 / 0.59-0.61, against
+/// Sponza (4.6) whose time falls by a quarter; the F-16 (65) neutral, sample A (15) within
+/// noise. Both are exact, so the choice changes only the time.
+pub const WEDGE_RECEIVERS_PER_TRIANGLE: usize = 8;
+
 /// Analytic shadows of `receivers` in memory that does not grow with the number of
 /// lights: one light at a time, its occluders gathered (`occluders_for`, less the surfaces
 /// that hold it, `mounted`), its clipper built (`build_clipper`), every receiver queried
@@ -189,9 +200,13 @@ impl<'p, 'a> Accumulator<'p, 'a> {
             }
             Selection::Events => {
                 // Never skipped for an empty edge buffer: a face wider than every light
-                // triangle hides without an edge inside one. Always filtered to the
-                // receivers: the wedge filter needs their cells' bounds.
-                let filter = Some(self.receiver_points(receivers));
+                // triangle hides without an edge inside one. Filtered to the receivers
+                // (receiver and wedge filters) where they are few a triangle.
+                let filter = if occ.len().saturating_mul(WEDGE_RECEIVERS_PER_TRIANGLE) >= self.nr {
+                    Some(self.receiver_points(receivers))
+                } else {
+                    self.filter_points(&occ, receivers)
+                };
                 let topology = self
                     .topology
                     .get_or_init(|| Topology::of(Occluders::scene_triangles(scene)));
