@@ -243,11 +243,10 @@ impl SpanPlan {
 
     /// Thins the cells to the entries `keep(piece)(cell)` accepts (a cell being sector * m +
     /// band; `keep(piece)` is made once a span, for what its cells share), among those the
-    /// receiver filter stores: for a caller that knows, per cell,
-    /// which items no receiver reading it needs (`rob::events`: edges that are no
-    /// silhouette from anywhere in the cell's receivers' bounds). Counts, entries and
-    /// bytes follow. Plans of over 64 bands are left whole (a span's bands are kept in one
-    /// u64).
+    /// receiver filter stores: for a caller that knows, per cell, which items no receiver
+    /// reading it needs (`rob::events`: edges that are no silhouette from anywhere in the
+    /// cell's receivers' bounds). Counts, entries and bytes follow. Plans of over 64 bands
+    /// are left whole (a span's bands are kept in one u64).
     pub(crate) fn retain_entries<K: Fn(usize) -> bool>(&mut self, keep: impl Fn(u32) -> K + Sync) {
         if self.m > 64 {
             return;

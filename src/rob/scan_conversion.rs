@@ -214,8 +214,9 @@ impl SpanPlan {
     }
 
     /// The scan of `items` (frame triangles or segments) cut into pieces by `cut`: the
-    /// receiver filter `r_max` (`receiver_reach`), the parallel scan-conversion, the spans gathered and sorted, and
-    /// each cell's entry count. The statistics' triangle counts are the caller's to fill.
+    /// receiver filter `r_max` (`receiver_reach`), the parallel scan-conversion, the spans
+    /// gathered and sorted, and each cell's entry count. The statistics' triangle counts
+    /// are the caller's to fill.
     fn from_items<T: Sync>(
         frame: LightFrame,
         opts: &RobOptions,
