@@ -127,11 +127,6 @@ impl Topology {
     pub fn edges(&self) -> usize {
         self.ends.len()
     }
-
-    /// Bytes held.
-    pub fn bytes(&self) -> usize {
-        self.pos.len() * 24 + self.faces.len() * 12 + self.ends.len() * 12 + self.sides.len() * 8
-    }
 }
 
 #[cfg(test)]

@@ -33,6 +33,12 @@ pub struct Occluders {
     pub face: Option<Vec<u32>>,
 }
 
+/// The triangles of `m`, each vertex the exact f64 of its f32, relative to the scene's
+/// origin: origin + p is the world point Embree's triangle stands for.
+fn mesh_triangles(m: &Mesh) -> impl Iterator<Item = [DVec3; 3]> + '_ {
+    (0..m.triangle_count()).map(move |i| m.triangle(i).map(to_d))
+}
+
 fn to_d(p: [f32; 3]) -> DVec3 {
     DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
@@ -70,10 +76,7 @@ impl Occluders {
     /// (the f64 of the f32 vertices, as `from_scene` holds them), without a copy of them
     /// all at once.
     pub fn scene_triangles(scene: &Scene) -> impl Iterator<Item = [DVec3; 3]> + '_ {
-        scene
-            .meshes
-            .iter()
-            .flat_map(|m| (0..m.triangle_count()).map(move |i| m.triangle(i).map(to_d)))
+        scene.meshes.iter().flat_map(mesh_triangles)
     }
 
     /// All triangles of `meshes`, whose vertices are relative to `origin`.
@@ -90,12 +93,9 @@ impl Occluders {
         for (mi, m) in meshes.enumerate() {
             o.orientation
                 .push(m.closed.then(|| m.signed_volume() > 0.0));
-            for i in 0..m.triangle_count() {
-                // Exact f64 of the f32 vertex, relative to the origin: origin + p is the
-                // world point Embree's triangle stands for.
-                o.tris.push(m.triangle(i).map(to_d));
-                o.mesh_of.push(mi as u32);
-            }
+            o.tris.extend(mesh_triangles(m));
+            o.mesh_of
+                .extend(std::iter::repeat_n(mi as u32, m.triangle_count()));
         }
         o
     }
