@@ -14,7 +14,6 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// Welded triangles and their edges, in the triangles' own order (the face ids).
 #[derive(Debug, Default)]
@@ -65,54 +64,83 @@ fn key(p: DVec3) -> [u64; 3] {
 }
 
 impl Topology {
-    /// The adjacency of `tris` (face id = position), welded by exact coordinates through a
-    /// hash table read in face order, so the vertex ids, and everything after, do not
-    /// depend on the thread count.
+    /// The adjacency of the triangle soup `tris` (face id = position), each corner its own
+    /// vertex until the weld (`of_indexed`).
     pub fn of(tris: impl IntoIterator<Item = [DVec3; 3]>) -> Topology {
-        let tris = tris.into_iter();
-        let mut ids: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> =
-            HashMap::with_capacity_and_hasher(tris.size_hint().0, Default::default());
+        let corners: Vec<DVec3> = tris.into_iter().flatten().collect();
+        let faces: Vec<[u32; 3]> = (0..corners.len() as u32 / 3)
+            .map(|f| [3 * f, 3 * f + 1, 3 * f + 2])
+            .collect();
+        Topology::of_indexed([(corners, faces.as_slice())])
+    }
+
+    /// The adjacency of indexed meshes, each given as its positions and its triangles as
+    /// indices into them (every index in range), the faces numbered mesh after mesh in
+    /// triangle order. The positions are welded through a hash table read in order (each
+    /// position once, however many triangles share it), and the half-edges are grouped by
+    /// a counting sort on their lower vertex, so the vertex ids, and everything after, do
+    /// not depend on the thread count.
+    pub fn of_indexed<'i, P: IntoIterator<Item = DVec3>>(
+        meshes: impl IntoIterator<Item = (P, &'i [[u32; 3]])>,
+    ) -> Topology {
+        let mut ids: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> = HashMap::default();
         let mut pos: Vec<DVec3> = Vec::new();
-        let faces: Vec<[u32; 3]> = tris
-            .map(|t| {
-                t.map(|p| {
-                    *ids.entry(key(p)).or_insert_with(|| {
-                        pos.push(p);
-                        pos.len() as u32 - 1
-                    })
+        let mut faces: Vec<[u32; 3]> = Vec::new();
+        let mut local: Vec<u32> = Vec::new();
+        for (positions, tris) in meshes {
+            local.clear();
+            local.extend(positions.into_iter().map(|p| {
+                *ids.entry(key(p)).or_insert_with(|| {
+                    pos.push(p);
+                    pos.len() as u32 - 1
                 })
-            })
-            .collect();
+            }));
+            faces.extend(tris.iter().map(|t| t.map(|i| local[i as usize])));
+        }
         drop(ids);
-        // Half-edges (lo, hi, opposite, face), sorted: grouped by edge.
-        let mut half: Vec<(u32, u32, u32, u32)> = faces
-            .iter()
-            .enumerate()
-            .flat_map(|(f, &v)| {
-                (0..3).map(move |k| {
-                    let (a, b, c) = (v[k], v[(k + 1) % 3], v[(k + 2) % 3]);
-                    (a.min(b), a.max(b), c, f as u32)
-                })
-            })
-            .collect();
-        half.par_sort_unstable();
-        let runs = 1 + half
-            .windows(2)
-            .filter(|w| (w[0].0, w[0].1) != (w[1].0, w[1].1))
-            .count();
+        // Half-edges by their lower vertex (counting sort: `first[v]..first[v + 1]` holds
+        // vertex v's), each as (higher vertex, opposite vertex, face), in face order within
+        // a vertex; then each vertex's few sorted, which orders all of them by (lower,
+        // higher, opposite, face) and groups them by edge.
+        let lower = |t: &[u32; 3], k: usize| t[k].min(t[(k + 1) % 3]) as usize;
+        let mut first = vec![0u32; pos.len() + 1];
+        for t in &faces {
+            for k in 0..3 {
+                first[lower(t, k) + 1] += 1;
+            }
+        }
+        for v in 0..pos.len() {
+            first[v + 1] += first[v];
+        }
+        let mut next = first.clone();
+        let mut half = vec![(0u32, 0u32, 0u32); 3 * faces.len()];
+        for (f, t) in faces.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let slot = &mut next[a.min(b) as usize];
+                half[*slot as usize] = (a.max(b), c, f as u32);
+                *slot += 1;
+            }
+        }
+        drop(next);
         let mut topo = Topology {
             pos,
             faces,
-            ends: Vec::with_capacity(runs),
-            start: Vec::with_capacity(runs + 1),
+            ends: Vec::new(),
+            start: Vec::new(),
             sides: Vec::with_capacity(half.len()),
         };
-        for (k, h) in half.iter().enumerate() {
-            if k == 0 || (half[k - 1].0, half[k - 1].1) != (h.0, h.1) {
-                topo.ends.push((h.0, h.1));
-                topo.start.push(k as u32);
+        for lo in 0..topo.pos.len() {
+            let (b0, b1) = (first[lo] as usize, first[lo + 1] as usize);
+            let bucket = &mut half[b0..b1];
+            bucket.sort_unstable();
+            for (k, h) in bucket.iter().enumerate() {
+                if k == 0 || bucket[k - 1].0 != h.0 {
+                    topo.ends.push((lo as u32, h.0));
+                    topo.start.push((b0 + k) as u32);
+                }
+                topo.sides.push((h.2, h.1));
             }
-            topo.sides.push((h.3, h.2));
         }
         topo.start.push(half.len() as u32);
         topo
@@ -147,5 +175,67 @@ mod tests {
         let off = DVec3::new(f64::from_bits(1.0f64.to_bits() + 1), 0.0, 0.0);
         let t = Topology::of([[p0, p1, p2], [p0, off, p2]]);
         assert_eq!(t.pos.len(), 4);
+    }
+
+    /// An edge as its ends' coordinate bits (lower first) and its (face, opposite corner)
+    /// list.
+    type Meant = ([u64; 6], Vec<(u32, [u64; 3])>);
+
+    /// Each edge as `Meant`, sorted: what the adjacency means, whatever the vertex ids.
+    fn meaning(t: &Topology) -> Vec<Meant> {
+        let k = |v: u32| key(t.pos[v as usize]);
+        let mut out: Vec<_> = (0..t.edges())
+            .map(|e| {
+                let (a, b) = t.ends[e];
+                let (ka, kb) = (k(a).min(k(b)), k(a).max(k(b)));
+                let mut on: Vec<(u32, [u64; 3])> = t.sides
+                    [t.start[e] as usize..t.start[e + 1] as usize]
+                    .iter()
+                    .map(|&(f, o)| (f, k(o)))
+                    .collect();
+                on.sort();
+                ([ka[0], ka[1], ka[2], kb[0], kb[1], kb[2]], on)
+            })
+            .collect();
+        out.sort();
+        out
+    }
+
+    proptest::proptest! {
+        /// Indexed meshes (positions shared between triangles, the same coordinates at two
+        /// indices or in two meshes) weld to the adjacency of their triangles as a soup,
+        /// and the edges come sorted with their faces in (opposite, face) order.
+        #[test]
+        fn indexed_meshes_weld_as_their_triangle_soup(
+            grid in proptest::collection::vec(0u8..6, 4..24),
+            tris in proptest::collection::vec((0usize..24, 0usize..24, 0usize..24, 0usize..2), 1..40),
+        ) {
+            // Positions on a small lattice, so that equal coordinates recur.
+            let at = |i: usize| {
+                let g = grid[i % grid.len()] as f64;
+                DVec3::new(g, (g * 7.0) % 3.0, (i % 2) as f64)
+            };
+            let mut meshes: [(Vec<DVec3>, Vec<[u32; 3]>); 2] = Default::default();
+            for m in &mut meshes {
+                m.0 = (0..24).map(at).collect();
+            }
+            let mut soup = Vec::new();
+            for &(a, b, c, m) in &tris {
+                meshes[m].1.push([a as u32, b as u32, c as u32]);
+            }
+            for m in &meshes {
+                soup.extend(m.1.iter().map(|t| t.map(|i| m.0[i as usize])));
+            }
+            let indexed = Topology::of_indexed(
+                meshes.iter().map(|m| (m.0.iter().copied(), m.1.as_slice())),
+            );
+            let loose = Topology::of(soup.iter().copied());
+            proptest::prop_assert_eq!(meaning(&indexed), meaning(&loose));
+            proptest::prop_assert!(indexed.ends.windows(2).all(|w| w[0] < w[1]));
+            for e in 0..indexed.edges() {
+                let on = &indexed.sides[indexed.start[e] as usize..indexed.start[e + 1] as usize];
+                proptest::prop_assert!(on.windows(2).all(|w| (w[0].1, w[0].0) <= (w[1].1, w[1].0)));
+            }
+        }
     }
 }

@@ -209,7 +209,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                 };
                 let topology = self
                     .topology
-                    .get_or_init(|| Topology::of(Occluders::scene_triangles(scene)));
+                    .get_or_init(|| Topology::of_indexed(Occluders::scene_meshes(scene)));
                 let (plan, shared) =
                     crate::rob::events::plan(light, occ, &opts.rob, filter, Some(topology));
                 let rays = self.pass.occlusion;

@@ -72,11 +72,16 @@ impl Occluders {
         o
     }
 
-    /// Every triangle of `scene`, in the order of `from_scene`, relative to its origin
-    /// (the f64 of the f32 vertices, as `from_scene` holds them), without a copy of them
-    /// all at once.
-    pub fn scene_triangles(scene: &Scene) -> impl Iterator<Item = [DVec3; 3]> + '_ {
-        scene.meshes.iter().flat_map(mesh_triangles)
+    /// Every mesh of `scene` as its positions relative to the origin (the f64 of the f32
+    /// vertices, as `from_scene` holds them) and its triangles' indices into them, in the
+    /// order of `from_scene`, without a copy (`Topology::of_indexed`).
+    pub fn scene_meshes(
+        scene: &Scene,
+    ) -> impl Iterator<Item = (impl Iterator<Item = DVec3> + '_, &[[u32; 3]])> + '_ {
+        scene
+            .meshes
+            .iter()
+            .map(|m| (m.positions.iter().map(|&p| to_d(p)), m.indices.as_slice()))
     }
 
     /// All triangles of `meshes`, whose vertices are relative to `origin`.
