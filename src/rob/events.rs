@@ -419,24 +419,34 @@ impl ReceiverBoxes {
                 (t.cos(), t.sin())
             })
             .collect();
-        let pts: Vec<(u32, f64, DVec3)> = rs
-            .par_iter()
-            .map(|&x| {
-                let p = frame.to_frame(x);
-                let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
-                let (c, s) = axes[(cell / m) as usize];
-                (
-                    cell,
-                    r,
-                    DVec3::new(p.x * c + p.y * s, p.y * c - p.x * s, p.z),
-                )
+        // In parallel over fixed chunks: a run of consecutive receivers in one cell
+        // (neighbouring pixels, mostly) kept as one box and r_max; then the runs merged in
+        // order (min and max: the result does not depend on the chunks).
+        type Part = (u32, DVec3, DVec3, f64);
+        let runs: Vec<Vec<Part>> = rs
+            .par_chunks(4096)
+            .map(|ch| {
+                let mut out: Vec<Part> = Vec::new();
+                for &x in ch {
+                    let p = frame.to_frame(x);
+                    let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
+                    let (c, s) = axes[(cell / m) as usize];
+                    let q = DVec3::new(p.x * c + p.y * s, p.y * c - p.x * s, p.z);
+                    match out.last_mut() {
+                        Some((k, lo, hi, rm)) if *k == cell => {
+                            (*lo, *hi, *rm) = (lo.min(q), hi.max(q), rm.max(r));
+                        }
+                        _ => out.push((cell, q, q, r)),
+                    }
+                }
+                out
             })
             .collect();
         let mut lohi = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); (n * m) as usize];
         let mut r_max = vec![0.0f64; (n * m) as usize];
-        for (cell, r, q) in pts {
+        for (cell, lo, hi, r) in runs.into_iter().flatten() {
             let b = &mut lohi[cell as usize];
-            *b = (b.0.min(q), b.1.max(q));
+            *b = (b.0.min(lo), b.1.max(hi));
             let rm = &mut r_max[cell as usize];
             *rm = rm.max(r);
         }

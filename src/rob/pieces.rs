@@ -221,6 +221,40 @@ pub fn span_bounds_dir(p: &Piece, d0: [f64; 2], d1: [f64; 2]) -> (f64, f64, f64)
         z_p: 0.0,
     };
     let (l0, l1) = (plane(d0), plane(d1));
+    if p.e1 == p.e2 {
+        segment_bounds(p.e1, &l0, &l1)
+    } else {
+        quadrilateral_bounds(p, &l0, &l1)
+    }
+}
+
+/// `span_bounds_dir` of a segment's piece (`decompose_segment`, both edges the segment
+/// `e`) between the half-planes `l0` and `l1`: the quadrilateral's corners pair up (c1 =
+/// c0, c3 = c2) and two of its sides are single points, which add their point's r^2 and
+/// no critical point (`phi_critical` of a point is None). So `quadrilateral_bounds`'
+/// result bit for bit, from the two corners in the same order and the two sides between
+/// them: half the work.
+fn segment_bounds(e: [DVec3; 2], l0: &LightPlane, l1: &LightPlane) -> (f64, f64, f64) {
+    let (a, b) = (l0.edge_point(e[0], e[1]), l1.edge_point(e[0], e[1]));
+    let mut phi = PhiArgMax::default();
+    let mut psi = PhiArgMax::default();
+    for x in [a, b] {
+        phi.point(x);
+        psi.point(mirror(x));
+    }
+    let r2_min = seg_r2_min(a, a)
+        .min(seg_r2_min(a, b))
+        .min(seg_r2_min(b, b))
+        .min(seg_r2_min(b, a));
+    for (x, y) in [(a, b), (b, a)] {
+        phi.critical(x, y);
+        psi.critical(mirror(x), mirror(y));
+    }
+    (r2_min.sqrt(), phi.hav(), psi.hav())
+}
+
+/// `span_bounds_dir` of any piece between the half-planes `l0` and `l1`.
+fn quadrilateral_bounds(p: &Piece, l0: &LightPlane, l1: &LightPlane) -> (f64, f64, f64) {
     let c = [
         l0.edge_point(p.e1[0], p.e1[1]),
         l0.edge_point(p.e2[0], p.e2[1]),
@@ -370,6 +404,44 @@ mod tests {
         let x = rng.range(-3.0, 3.0);
         let y = rng.range(-3.0, 3.0);
         v(x, y, rng.range(-3.0, 3.0))
+    }
+
+    #[test]
+    fn a_segments_bounds_are_its_quadrilaterals_bit_for_bit() {
+        let mut rng = Rng::new(41);
+        let plane = |rng: &mut Rng| {
+            let t = rng.next_f64() * TAU;
+            LightPlane {
+                d2_p: 1.0,
+                ex: t.cos(),
+                ey: t.sin(),
+                r_p: 1.0,
+                z_p: 0.0,
+            }
+        };
+        for k in 0..20_000 {
+            let (u, mut v) = (rand_point(&mut rng), rand_point(&mut rng));
+            if k % 5 == 0 {
+                // Through the axis, and along it.
+                v = DVec3::new(-u.x, -u.y, v.z);
+            }
+            let (l0, l1) = (plane(&mut rng), plane(&mut rng));
+            let p = Piece {
+                e1: [u, v],
+                e2: [u, v],
+                theta: [0.0, 1.0],
+                tri: 0,
+            };
+            let (a, b) = (
+                segment_bounds([u, v], &l0, &l1),
+                quadrilateral_bounds(&p, &l0, &l1),
+            );
+            assert_eq!(
+                [a.0.to_bits(), a.1.to_bits(), a.2.to_bits()],
+                [b.0.to_bits(), b.1.to_bits(), b.2.to_bits()],
+                "{u} {v}"
+            );
+        }
     }
 
     #[test]

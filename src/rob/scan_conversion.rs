@@ -244,17 +244,7 @@ impl SpanPlan {
             .map(|(ci, chunk)| scan.chunk(ci, chunk, &cut))
             .collect();
         let g = gather(parts);
-        let mut spans = g.spans;
-        // One sort of the spans by (sector, r_min, piece) orders every cell: the scatter
-        // into cells keeps that order. Each piece has at most one span per sector, so the key
-        // is unique and the order does not depend on the thread count.
-        spans.par_sort_unstable_by(|x, y| {
-            x.sector
-                .cmp(&y.sector)
-                .then(x.entry.r_min.total_cmp(&y.entry.r_min))
-                .then(x.entry.piece.cmp(&y.entry.piece))
-        });
-        let sector_start = sector_starts(&spans, n);
+        let (spans, sector_start) = sort_spans(g.spans, n);
         let counts = scan.count_entries(&spans, &sector_start);
         drop(scan);
         let entries: u64 = counts.iter().map(|&c| c as u64).sum();
@@ -478,16 +468,46 @@ fn sector_limits(n: u32) -> Vec<[(f64, [f64; 2]); 2]> {
         .collect()
 }
 
-/// Where the spans of each sector start in spans sorted by sector (n + 1 offsets).
-fn sector_starts(spans: &[Span], n: u32) -> Vec<usize> {
-    let mut sector_start = Vec::with_capacity(n as usize + 1);
-    sector_start.push(0usize);
-    let mut at = 0usize;
-    for i in 0..n {
-        at += spans[at..].partition_point(|s| s.sector == i);
-        sector_start.push(at);
+/// The spans ordered by (sector, r_min, piece), with where each sector's start (n + 1
+/// offsets): bucketed by sector (a counting sort, stable), then each sector's sorted in
+/// parallel. That one order sorts every cell (the scatter into cells keeps it); each piece
+/// has at most one span per sector, so the key is unique and the order does not depend on
+/// the thread count.
+fn sort_spans(spans: Vec<Span>, n: u32) -> (Vec<Span>, Vec<usize>) {
+    let mut start = vec![0usize; n as usize + 1];
+    for s in &spans {
+        start[s.sector as usize + 1] += 1;
     }
-    sector_start
+    for i in 0..n as usize {
+        start[i + 1] += start[i];
+    }
+    let Some(&fill) = spans.first() else {
+        return (spans, start);
+    };
+    let mut next = start.clone();
+    let mut out = vec![fill; spans.len()];
+    for s in &spans {
+        let k = &mut next[s.sector as usize];
+        out[*k] = *s;
+        *k += 1;
+    }
+    drop(spans);
+    let mut sectors: Vec<&mut [Span]> = Vec::with_capacity(n as usize);
+    let mut rest = out.as_mut_slice();
+    for i in 0..n as usize {
+        let (head, tail) = rest.split_at_mut(start[i + 1] - start[i]);
+        sectors.push(head);
+        rest = tail;
+    }
+    sectors.par_iter_mut().for_each(|sec| {
+        sec.sort_unstable_by(|x, y| {
+            x.entry
+                .r_min
+                .total_cmp(&y.entry.r_min)
+                .then(x.entry.piece.cmp(&y.entry.piece))
+        })
+    });
+    (out, start)
 }
 
 /// What the scan of one chunk of triangles made.
@@ -675,4 +695,47 @@ fn gather(parts: Vec<Part>) -> Gathered {
     }
     g.pieces = pieces;
     g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn spans_sort_by_sector_then_r_min_then_piece() {
+        let mut rng = Rng::new(7);
+        let n = 36;
+        let spans: Vec<Span> = (0..5000u32)
+            .map(|k| Span {
+                sector: (rng.next_f64() * n as f64) as u32 % n,
+                bands: [0, 0],
+                entry: Entry {
+                    // Few distinct r_min, so that the piece breaks ties.
+                    r_min: (rng.next_f64() * 8.0).floor() as f32,
+                    piece: k,
+                    ..Default::default()
+                },
+            })
+            .collect();
+        let mut want = spans.clone();
+        want.sort_by(|x, y| {
+            x.sector
+                .cmp(&y.sector)
+                .then(x.entry.r_min.total_cmp(&y.entry.r_min))
+                .then(x.entry.piece.cmp(&y.entry.piece))
+        });
+        let (got, start) = sort_spans(spans, n);
+        let key = |s: &Span| (s.sector, s.entry.r_min.to_bits(), s.entry.piece);
+        assert_eq!(
+            got.iter().map(key).collect::<Vec<_>>(),
+            want.iter().map(key).collect::<Vec<_>>()
+        );
+        for i in 0..n as usize {
+            assert!(got[start[i]..start[i + 1]]
+                .iter()
+                .all(|s| s.sector == i as u32));
+        }
+        assert_eq!(start[n as usize], got.len());
+    }
 }
