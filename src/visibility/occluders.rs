@@ -3,6 +3,7 @@
 //! decision of the cylindrical scan-conversion (the paper's Fig. 3.9, first step).
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::frame::LightFrame;
 use crate::light::LinearLight;
@@ -135,24 +136,46 @@ impl Occluders {
     /// outside the solid.
     pub fn cullable(&self, light: &LinearLight, outside: &[DVec3]) -> Vec<bool> {
         let mut ok: Vec<bool> = self.orientation.iter().map(Option::is_some).collect();
-        let mut winding = vec![0.0f64; ok.len() * (1 + outside.len())];
         // Everything relative to the origin, as the triangles are.
         let (la, lb) = (light.a - self.origin, light.b - self.origin);
         let mid = light.center() - self.origin;
         let outside: Vec<DVec3> = outside.iter().map(|&p| p - self.origin).collect();
         let k = 1 + outside.len();
-        for (t, &m) in self.tris.iter().zip(&self.mesh_of) {
-            let m = m as usize;
-            if !ok[m] {
-                continue;
+        // In parallel over fixed chunks of triangles, each chunk's meshes hit by the light
+        // segment and its winding sums, then the chunks added in order: the same result
+        // whatever the thread count.
+        let want = &ok;
+        let parts: Vec<(Vec<bool>, Vec<f64>)> = self
+            .tris
+            .par_chunks(CULL_CHUNK)
+            .zip(self.mesh_of.par_chunks(CULL_CHUNK))
+            .map(|(tris, meshes)| {
+                let mut hit = vec![false; want.len()];
+                let mut winding = vec![0.0f64; want.len() * k];
+                for (t, &m) in tris.iter().zip(meshes) {
+                    let m = m as usize;
+                    if !want[m] || hit[m] {
+                        continue;
+                    }
+                    if segment_hits_triangle(la, lb, t) {
+                        hit[m] = true;
+                        continue;
+                    }
+                    winding[m * k] += solid_angle(t, mid);
+                    for (j, &p) in outside.iter().enumerate() {
+                        winding[m * k + 1 + j] += solid_angle(t, p);
+                    }
+                }
+                (hit, winding)
+            })
+            .collect();
+        let mut winding = vec![0.0f64; ok.len() * k];
+        for (hit, w) in parts {
+            for (o, h) in ok.iter_mut().zip(hit) {
+                *o &= !h;
             }
-            if segment_hits_triangle(la, lb, t) {
-                ok[m] = false;
-                continue;
-            }
-            winding[m * k] += solid_angle(t, mid);
-            for (j, &p) in outside.iter().enumerate() {
-                winding[m * k + 1 + j] += solid_angle(t, p);
+            for (a, b) in winding.iter_mut().zip(w) {
+                *a += b;
             }
         }
         for (m, ok) in ok.iter_mut().enumerate() {
@@ -177,36 +200,45 @@ impl Occluders {
         light: &LinearLight,
         cull: Option<&[bool]>,
     ) -> (Vec<[DVec3; 3]>, Vec<u32>, usize) {
-        let mut out = Vec::with_capacity(self.tris.len());
-        let mut idx = Vec::with_capacity(self.tris.len());
-        let mut culled = 0;
         let (la, lb) = (light.a - self.origin, light.b - self.origin);
-        for (i, (t, &m)) in self.tris.iter().zip(&self.mesh_of).enumerate() {
-            if let (Some(c), Some(outward)) = (cull, self.orientation[m as usize]) {
-                if c[m as usize] {
+        let kept = |i: usize| -> bool {
+            let (t, m) = (&self.tris[i], self.mesh_of[i] as usize);
+            if let (Some(c), Some(outward)) = (cull, self.orientation[m]) {
+                if c[m] {
                     let n = (t[1] - t[0]).cross(t[2] - t[0]);
                     let n = if outward { n } else { -n };
                     // Front side invisible from both ends (on the plane counts as invisible:
                     // such a face is edge-on to that end).
-                    if n.dot(la - t[0]) <= 0.0 && n.dot(lb - t[0]) <= 0.0 {
-                        culled += 1;
-                        continue;
-                    }
+                    return !(n.dot(la - t[0]) <= 0.0 && n.dot(lb - t[0]) <= 0.0);
                 }
             }
-            let f = t.map(|p| frame.to_frame_from(self.origin, p));
-            // A triangle with a non-finite coordinate, or one so far out (beyond 1e100 light
-            // half-lengths) that products of three coordinates could overflow, is ignored:
-            // it cannot be clipped exactly, and hides nothing from a finite receiver. (The
-            // loader never produces one: its vertices are finite f32.)
-            if !f
-                .iter()
+            true
+        };
+        // In parallel, in order (rayon's collect keeps it): the triangles culling keeps,
+        // then their frame images, sized exactly.
+        let mut idx: Vec<u32> = (0..self.tris.len())
+            .into_par_iter()
+            .filter(|&i| kept(i))
+            .map(|i| i as u32)
+            .collect();
+        let culled = self.tris.len() - idx.len();
+        let mut out: Vec<[DVec3; 3]> = idx
+            .par_iter()
+            .map(|&i| self.tris[i as usize].map(|p| frame.to_frame_from(self.origin, p)))
+            .collect();
+        // A triangle with a non-finite coordinate, or one so far out (beyond 1e100 light
+        // half-lengths) that products of three coordinates could overflow, is ignored: it
+        // cannot be clipped exactly, and hides nothing from a finite receiver. (The loader
+        // never produces one: its vertices are finite f32.)
+        let finite = |f: &[DVec3; 3]| {
+            f.iter()
                 .all(|p| p.is_finite() && p.abs().max_element() <= FAR)
-            {
-                continue;
-            }
-            out.push(f);
-            idx.push(i as u32);
+        };
+        if !out.par_iter().all(finite) {
+            let keep: Vec<bool> = out.iter().map(finite).collect();
+            let mut k = keep.iter();
+            idx.retain(|_| *k.next().unwrap_or(&false));
+            out.retain(finite);
         }
         (out, idx, culled)
     }
@@ -214,6 +246,9 @@ impl Occluders {
 
 /// Largest frame coordinate of a triangle the clippers accept (see `in_frame`).
 const FAR: f64 = 1e100;
+
+/// Triangles a chunk of `Occluders::cullable`'s parallel pass.
+const CULL_CHUNK: usize = 4096;
 
 /// Solid angle of triangle t seen from p (Van Oosterom and Strackee 1983), signed by
 /// orientation.
