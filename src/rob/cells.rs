@@ -19,7 +19,6 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::pieces::Piece;
 use crate::visibility::frame::{sector_of, Cyl, LightFrame};
@@ -67,10 +66,9 @@ pub struct SpanPlan {
     pub(super) r_max: Option<Vec<f64>>,
     pub(super) pieces: Arc<PieceStore>,
     pub(super) axis_hits: Arc<Vec<f64>>,
-    /// Per span, the bands whose cells keep it (bit j: band `bands[0] + j`), where the
-    /// entries were thinned by `retain_entries`; None: every band the receiver filter
-    /// admits.
-    pub(super) keep: Option<Vec<u64>>,
+    /// Whether the scan thinned the entries (`Span::mask` then says which cells store a
+    /// span); false: every band the receiver filter admits.
+    pub(super) thinned: bool,
     /// What the plan took (entries, cells and bytes are those of the whole buffer).
     pub(super) stats: BuildStats,
 }
@@ -119,6 +117,9 @@ impl CellArrays {
 pub(super) struct Span {
     pub(super) sector: u32,
     pub(super) bands: [u32; 2],
+    /// Where the scan thinned the entries (`SpanPlan::thinned`): the bands whose cells store
+    /// the span, bit j for band `bands[0] + j`.
+    pub(super) mask: u64,
     pub(super) entry: Entry,
 }
 
@@ -217,7 +218,6 @@ impl SpanPlan {
             + self.r_max.as_ref().map_or(0, |r| r.len() * 8)
             + self.pieces.bytes()
             + self.axis_hits.len() * 8
-            + self.keep.as_ref().map_or(0, |k| k.len() * 8)
     }
 
     /// Whether an entry with this r_min in this cell can be read by some receiver of the
@@ -230,64 +230,16 @@ impl SpanPlan {
     }
 
     /// Whether span `k` (of sector `sector`, whose bands it covers include `band`) is
-    /// stored in the cell (sector, band): the receiver filter's and `retain_entries`'
-    /// decision.
+    /// stored in the cell (sector, band): the receiver filter's decision, and the thinning
+    /// filter's where the scan had one.
     #[inline]
     pub(super) fn stores(&self, k: usize, sector: usize, band: u32) -> bool {
         let s = &self.spans[k];
-        self.keep
-            .as_ref()
-            .is_none_or(|keep| keep[k] >> (band - s.bands[0]) & 1 == 1)
-            && self.wanted(sector * self.m as usize + band as usize, s.entry.r_min)
-    }
-
-    /// Thins the cells to the entries `keep(piece)(cell)` accepts (a cell being sector * m +
-    /// band; `keep(piece)` is made once a span, for what its cells share), among those the
-    /// receiver filter stores: for a caller that knows, per cell, which items no receiver
-    /// reading it needs (`rob::events`: edges that are no silhouette from anywhere in the
-    /// cell's receivers' bounds). Counts, entries and bytes follow. Plans of over 64 bands
-    /// are left whole (a span's bands are kept in one u64).
-    pub(crate) fn retain_entries<K: Fn(usize) -> bool>(&mut self, keep: impl Fn(u32) -> K + Sync) {
-        if self.m > 64 {
-            return;
+        if self.thinned {
+            s.mask >> (band - s.bands[0]) & 1 == 1
+        } else {
+            self.wanted(sector * self.m as usize + band as usize, s.entry.r_min)
         }
-        let m = self.m as usize;
-        let this = &*self;
-        let per_sector: Vec<(Vec<u64>, Vec<u32>)> = (0..this.n as usize)
-            .into_par_iter()
-            .map(|i| {
-                let range = this.sector_start[i]..this.sector_start[i + 1];
-                let mut counts = vec![0u32; m];
-                let masks = range
-                    .map(|k| {
-                        let s = &this.spans[k];
-                        let mut mask = 0u64;
-                        let keep = keep(s.entry.piece);
-                        for j in s.bands[0]..=s.bands[1] {
-                            let cell = i * m + j as usize;
-                            if this.wanted(cell, s.entry.r_min) && keep(cell) {
-                                mask |= 1 << (j - s.bands[0]);
-                                counts[j as usize] += 1;
-                            }
-                        }
-                        mask
-                    })
-                    .collect();
-                (masks, counts)
-            })
-            .collect();
-        let mut masks = Vec::with_capacity(self.spans.len());
-        self.counts.clear();
-        for (mk, c) in per_sector {
-            masks.extend(mk);
-            self.counts.extend(c);
-        }
-        self.keep = Some(masks);
-        let entries: u64 = self.counts.iter().map(|&c| c as u64).sum();
-        self.stats.thinned += self.stats.entries - entries as usize;
-        self.stats.entries = entries as usize;
-        self.stats.cells_filled = self.counts.iter().filter(|&&c| c > 0).count();
-        self.stats.bytes = self.bytes() + entries as usize * ENTRY_BYTES;
     }
 
     /// Number of sectors n.

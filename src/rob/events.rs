@@ -43,7 +43,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::cells::{Rob, SpanPlan};
-use super::scan_conversion::RobOptions;
+use super::scan_conversion::{RobOptions, Thin};
 use super::topology::Topology;
 use crate::light::LinearLight;
 use crate::visibility::axis::{classify, AxisContact, Contact};
@@ -360,7 +360,15 @@ pub fn plan(
     let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
     let mut boxes = filter.map(|rs| ReceiverBoxes::of(&frame, rs, n, m));
     let r_max = boxes.as_mut().map(|b| std::mem::take(&mut b.r_max));
-    let mut plan = SpanPlan::of_segments(frame, &edges.recs, |r| [r.u, r.v], opts, r_max);
+    let recs = &edges.recs;
+    let wedge = |e: u32, cell: usize| {
+        boxes
+            .as_ref()
+            .is_none_or(|b| b.may_be_silhouette(&recs[e as usize])(cell))
+    };
+    let thin: Option<&Thin> = boxes.is_some().then_some(&wedge);
+    let mut plan = SpanPlan::of_segments(frame, recs, |r| [r.u, r.v], opts, r_max, thin);
+    drop(boxes);
     // The cells name the edge itself, not its piece: the query then reads one record a
     // candidate, and the pieces are not kept.
     let pieces = std::mem::take(&mut plan.pieces);
@@ -368,10 +376,6 @@ pub fn plan(
         .par_iter_mut()
         .for_each(|s| s.entry.piece = pieces.get(s.entry.piece).tri);
     drop(pieces);
-    if let Some(boxes) = boxes {
-        let recs = &edges.recs;
-        plan.retain_entries(|e| boxes.may_be_silhouette(&recs[e as usize]));
-    }
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();

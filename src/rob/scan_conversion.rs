@@ -180,7 +180,7 @@ impl SpanPlan {
         drop(occ);
         let r_max =
             filter.map(|rs| receiver_reach(&frame, rs, opts.sectors.max(1), opts.bands.max(1)));
-        let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max);
+        let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max, None);
         plan.stats.triangles = triangles;
         plan.stats.culled = culled;
         plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -200,6 +200,7 @@ impl SpanPlan {
         ends: fn(&T) -> [DVec3; 2],
         opts: &RobOptions,
         r_max: Option<Vec<f64>>,
+        thin: Option<&Thin>,
     ) -> SpanPlan {
         let start = Instant::now();
         let mut plan = Self::from_items(
@@ -208,24 +209,29 @@ impl SpanPlan {
             items,
             |t, id, out| decompose_segment(&ends(t), id, out),
             r_max,
+            thin,
         );
         plan.stats.build_s = start.elapsed().as_secs_f64();
         plan
     }
 
     /// The scan of `items` (frame triangles or segments) cut into pieces by `cut`: the
-    /// receiver filter `r_max` (`receiver_reach`), the parallel scan-conversion, the spans
-    /// gathered and sorted, and each cell's entry count. The statistics' triangle counts
-    /// are the caller's to fill.
+    /// receiver filter `r_max` (`receiver_reach`), the thinning filter `thin` (applied
+    /// where the plan has at most 64 bands, a span's cells being kept in one u64), the
+    /// parallel scan-conversion, the spans gathered and sorted, and each cell's entry
+    /// count. The statistics' triangle counts are the caller's to fill.
     fn from_items<T: Sync>(
         frame: LightFrame,
         opts: &RobOptions,
         items: &[T],
         cut: impl Fn(&T, u32, &mut Vec<Piece>) -> AxisContact + Sync,
         r_max: Option<Vec<f64>>,
+        thin: Option<&Thin>,
     ) -> SpanPlan {
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
+        let thin = thin.filter(|_| m <= 64);
         let scan = Scan {
+            thin,
             n,
             m,
             sector_needed: r_max.as_ref().map(|rm| {
@@ -256,7 +262,7 @@ impl SpanPlan {
             pieces: g.decomposed,
             spans: spans.len(),
             entries: entries as usize,
-            thinned: 0,
+            thinned: g.thinned,
             cells_filled,
             bytes: 0,
             groups: 0,
@@ -273,7 +279,7 @@ impl SpanPlan {
             r_max,
             pieces: Arc::new(g.pieces),
             axis_hits: Arc::new(g.axis_hits),
-            keep: None,
+            thinned: thin.is_some(),
             stats,
         };
         plan.stats.bytes = plan.bytes() + entries as usize * ENTRY_BYTES;
@@ -518,7 +524,14 @@ struct Part {
     spans: Vec<Span>,
     axis: Vec<f64>,
     edge_on: usize,
+    /// Entries the receiver filter admits that the thinning filter left out.
+    thinned: usize,
 }
+
+/// A thinning filter of the scan: `thin(item, cell)` false where no receiver reading the
+/// cell needs the item's entry there (`rob::events`: an edge that is no silhouette from
+/// anywhere in the box of the cell's receivers).
+pub(crate) type Thin<'t> = dyn Fn(u32, usize) -> bool + Sync + 't;
 
 /// The scan-conversion's settings, shared by every chunk.
 struct Scan<'f> {
@@ -528,6 +541,8 @@ struct Scan<'f> {
     r_max: Option<&'f [f64]>,
     /// Per sector, whether a receiver reads one of its cells (None: no filter).
     sector_needed: Option<Vec<bool>>,
+    /// The thinning filter, where the plan has one.
+    thin: Option<&'f Thin<'f>>,
     sector_limits: Vec<[(f64, [f64; 2]); 2]>,
 }
 
@@ -552,6 +567,7 @@ impl Scan<'_> {
             spans: Vec::with_capacity(chunk.len() * 4),
             axis: Vec::new(),
             edge_on: 0,
+            thinned: 0,
         };
         for (k, t) in chunk.iter().enumerate() {
             match cut(t, (ci * CHUNK + k) as u32, &mut part.pieces) {
@@ -561,7 +577,7 @@ impl Scan<'_> {
             }
         }
         for (pi, p) in part.pieces.iter().enumerate() {
-            self.spans_of(pi as u32, p, &mut part.spans);
+            self.spans_of(pi as u32, p, &mut part.spans, &mut part.thinned);
         }
         part.decomposed = part.pieces.len();
         keep_referenced(&mut part);
@@ -570,8 +586,9 @@ impl Scan<'_> {
 
     /// The spans of piece `p` (id `pi` in its chunk): the piece restricted to each sector it
     /// meets, with its bounds rounded outward (section 3.3.2), kept where a receiver can read
-    /// it.
-    fn spans_of(&self, pi: u32, p: &Piece, out: &mut Vec<Span>) {
+    /// it (and, with a thinning filter, where it passes; the entries it leaves out are
+    /// added to `thinned`).
+    fn spans_of(&self, pi: u32, p: &Piece, out: &mut Vec<Span>, thinned: &mut usize) {
         let (n, m) = (self.n, self.m);
         let [a, b] = p.theta;
         let (i0, i1) = (sector_of(a, n), sector_of(b, n));
@@ -594,12 +611,32 @@ impl Scan<'_> {
             let (b0, b1) = bands_of_span(hav_phi_up as f64, hav_psi_up as f64, m);
             let r_min = f32_down(r_min).max(0.0);
             let base = (i * m) as usize;
-            if !(b0..=b1).any(|j| self.wanted(base + j as usize, r_min)) {
+            let mask = match self.thin {
+                // The thinning filter's cost is in reading the item's record: here, in item
+                // order, it is read while it is in cache.
+                Some(thin) => {
+                    let mut mask = 0u64;
+                    for j in b0..=b1 {
+                        let cell = base + j as usize;
+                        if self.wanted(cell, r_min) {
+                            if thin(p.tri, cell) {
+                                mask |= 1 << (j - b0);
+                            } else {
+                                *thinned += 1;
+                            }
+                        }
+                    }
+                    mask
+                }
+                None => (b0..=b1).any(|j| self.wanted(base + j as usize, r_min)) as u64,
+            };
+            if mask == 0 {
                 continue;
             }
             out.push(Span {
                 sector: i,
                 bands: [b0, b1],
+                mask,
                 entry: Entry {
                     r_min,
                     th_min: f32_down(lo),
@@ -620,7 +657,11 @@ impl Scan<'_> {
         counts.par_chunks_mut(m).enumerate().for_each(|(i, cnt)| {
             for s in &spans[sector_start[i]..sector_start[i + 1]] {
                 for j in s.bands[0]..=s.bands[1] {
-                    if self.wanted(i * m + j as usize, s.entry.r_min) {
+                    let kept = match self.thin {
+                        Some(_) => s.mask >> (j - s.bands[0]) & 1 == 1,
+                        None => self.wanted(i * m + j as usize, s.entry.r_min),
+                    };
+                    if kept {
                         cnt[j as usize] += 1;
                     }
                 }
@@ -666,6 +707,7 @@ struct Gathered {
     axis_hits: Vec<f64>,
     edge_on: usize,
     decomposed: usize,
+    thinned: usize,
 }
 
 /// The parts of the scan in chunk order, gathered (see `Gathered`).
@@ -680,6 +722,7 @@ fn gather(parts: Vec<Part>) -> Gathered {
         axis_hits: Vec::new(),
         edge_on: 0,
         decomposed: 0,
+        thinned: 0,
     };
     for (ci, p) in parts.into_iter().enumerate() {
         g.decomposed += p.decomposed;
@@ -692,6 +735,7 @@ fn gather(parts: Vec<Part>) -> Gathered {
         pieces.push(p.pieces);
         g.axis_hits.extend_from_slice(&p.axis);
         g.edge_on += p.edge_on;
+        g.thinned += p.thinned;
     }
     g.pieces = pieces;
     g
@@ -710,6 +754,7 @@ mod tests {
             .map(|k| Span {
                 sector: (rng.next_f64() * n as f64) as u32 % n,
                 bands: [0, 0],
+                mask: 1,
                 entry: Entry {
                     // Few distinct r_min, so that the piece breaks ties.
                     r_min: (rng.next_f64() * 8.0).floor() as f32,
