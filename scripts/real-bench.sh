@@ -16,14 +16,18 @@
 #   passed the five formulas / events (method events; hid part of the light for the other
 #   clippers), then the occlusion rays a receiver and light and the receiver-light pairs
 #   that fell back to the triangle path (method events only).
-# Usage: scripts/real-bench.sh [OUT_DIR] [METHOD]   (needs a release build: cargo build
-# --release; default OUT_DIR out/real-bench, METHOD the analytic clipper, events by
-# default: `rob` measures the buffer over triangles). Benchmarks only: no test reads these
-# scenes.
+# Usage: scripts/real-bench.sh [OUT_DIR] [METHOD] [SET]   (needs a release build: cargo
+# build --release; default OUT_DIR out/real-bench, METHOD the analytic clipper, events by
+# default: `rob` measures the buffer over triangles; SET `main`, the five scenes above, by
+# default, or `placements`: the other placements of issue 18, the three scanned statues
+# (statues.toml), the conference room under 24 tubes (office-24.toml) and Sponza under ten
+# short tubes (sponza-10.toml), compared at N = 1..512 in one round, as their sampled
+# runs at high N take minutes). Benchmarks only: no test reads these scenes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/real-bench}
 method=${2:-events}
+set=${3:-main}
 bin=target/release/penumbra
 meshes=../shared/meshes
 if [ ! -x "$bin" ]; then
@@ -40,31 +44,56 @@ cores=$(lscpu 2>/dev/null | awk -F: '
   /^Core\(s\) per socket/ { c = $2 } /^Socket\(s\)/ { s = $2 }
   END { if (c != "" && s != "") print c * s }')
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), ${cores:-?} cores, $(nproc) threads (penumbra uses all of them)"
-echo "command: scripts/real-bench.sh $out $method  (compare --method $method --sampling stratified --repeat 3; render at 640x480, spp 1)"
+# scene name, then the mesh files it reads from $meshes
+case "$set" in
+  main)
+    scenes=(
+      "sponza sponza-dabrovic.obj"
+      "sibenik sibenik.obj"
+      "conference conference.obj"
+      "dragon dragon-100k.obj"
+      "f16 f-16.obj"
+    )
+    samples=1,2,4,8,16,32,64,128,256,512,1024
+    repeat=3
+    ;;
+  placements)
+    scenes=(
+      "statues lucy-100k.obj armadillo-100k.obj stanford-bunny.obj"
+      "office-24 conference.obj"
+      "sponza-10 sponza-dabrovic.obj"
+    )
+    samples=1,2,4,8,16,32,64,128,256,512
+    repeat=1
+    ;;
+  *)
+    echo "real-bench: SET must be main or placements, not '$set'" >&2
+    exit 2
+    ;;
+esac
+max_n=${samples##*,}
+echo "command: scripts/real-bench.sh $out $method $set  (compare --method $method --sampling stratified --samples $samples --repeat $repeat; render at 640x480, spp 1)"
 echo
 printf '| scene | triangles | lights | analytic s (build included) | Embree N=16 s | ratio | first N with penumbra_max_abs <= 1/255 | its s | speedup at equal error | peak RSS analytic / sampled MiB | per pixel entries tested / passed / %s | rays a pair | fallbacks |\n' \
   "$([ "$method" = events ] && echo events || echo hid)"
 printf '|---|---|---|---|---|---|---|---|---|---|---|---|---|\n'
 
-# scene name, then the mesh files it reads from $meshes
-scenes=(
-  "sponza sponza-dabrovic.obj"
-  "sibenik sibenik.obj"
-  "conference conference.obj"
-  "dragon dragon-100k.obj"
-  "f16 f-16.obj"
-)
 skipped=()
 for entry in "${scenes[@]}"; do
-  read -r s mesh <<< "$entry"
-  if [ ! -f "$meshes/$mesh" ]; then
-    skipped+=("$s: $meshes/$mesh is missing (the meshes live in ../shared/meshes beside the repository)")
+  read -r s needed <<< "$entry"
+  missing=""
+  for mesh in $needed; do
+    [ -f "$meshes/$mesh" ] || missing="$missing $meshes/$mesh"
+  done
+  if [ -n "$missing" ]; then
+    skipped+=("$s:$missing missing (the meshes live in ../shared/meshes beside the repository)")
     continue
   fi
   scene=scenes/real/$s.toml
   d=$out/$s
   mkdir -p "$d"
-  if ! "$bin" compare "$scene" --method "$method" --sampling stratified --repeat 3 --out "$d" -q > "$d/compare.log" 2>&1; then
+  if ! "$bin" compare "$scene" --method "$method" --sampling stratified --samples "$samples" \
+    --repeat "$repeat" --out "$d" -q > "$d/compare.log" 2>&1; then
     skipped+=("$s: penumbra compare failed, see $d/compare.log")
     continue
   fi
@@ -87,7 +116,7 @@ for entry in "${scenes[@]}"; do
   [ -n "$counters" ] || counters="$(sed -nE 's/.*per pixel: spans tested ([0-9.]+), passed the five formulas ([0-9.]+), hid part of the light ([0-9.]+).*/\1 \2 \3 - -/p' "$d/render-analytic.log" | head -n1)"
   rss_a=$(tail -n1 "$d/rss-analytic.txt")
   rss_s=$(tail -n1 "$d/rss-sampled.txt")
-  awk -F, -v scene="$s" -v tris="${tris:-?}" -v lights="${lights:-?}" \
+  awk -F, -v scene="$s" -v tris="${tris:-?}" -v lights="${lights:-?}" -v max_n="$max_n" \
     -v counters="${counters:-? ? ? ? ?}" -v rss_a="$rss_a" -v rss_s="$rss_s" '
     NR == 1 {
       for (i = 1; i <= NF; i++) col[$i] = i
@@ -106,7 +135,7 @@ for entry in "${scenes[@]}"; do
       if (bad) exit 1
       split(counters, c, " ")
       ratio = (t16 > 0) ? sprintf("%.2f", a / t16) : "?"
-      if (first == "") { fn = "> 1024"; fs = "-"; fsp = "-" }
+      if (first == "") { fn = "> " max_n; fs = "-"; fsp = "-" }
       else { fn = first; fs = sprintf("%.3f", tf); fsp = sprintf("%.1fx", sp) }
       printf "| %s | %s | %s | %.3f | %.3f | %s | %s | %s | %s | %.0f / %.0f | %s / %s / %s | %s | %s |\n",
         scene, tris, lights, a, t16, ratio, fn, fs, fsp, rss_a / 1024, rss_s / 1024, c[1], c[2], c[3], c[4], c[5]

@@ -88,7 +88,8 @@ pub(crate) struct Entry {
     pub(crate) hav_phi_max: f32,
     /// `hav(psi_max) = (1 - cos psi_max) / 2`, rounded up.
     pub(crate) hav_psi_max: f32,
-    /// Id of its piece in the plan's `PieceStore`.
+    /// Id of its piece in the plan's `PieceStore`; in a plan over segments
+    /// (`SpanPlan::of_segments`), the segment's own index.
     pub(crate) piece: u32,
 }
 

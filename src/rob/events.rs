@@ -369,13 +369,6 @@ pub fn plan(
     let thin: Option<&Thin> = boxes.is_some().then_some(&wedge);
     let mut plan = SpanPlan::of_segments(frame, recs, |r| [r.u, r.v], opts, r_max, thin);
     drop(boxes);
-    // The cells name the edge itself, not its piece: the query then reads one record a
-    // candidate, and the pieces are not kept.
-    let pieces = std::mem::take(&mut plan.pieces);
-    plan.spans
-        .par_iter_mut()
-        .for_each(|s| s.entry.piece = pieces.get(s.entry.piece).tri);
-    drop(pieces);
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();

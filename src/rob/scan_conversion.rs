@@ -180,7 +180,7 @@ impl SpanPlan {
         drop(occ);
         let r_max =
             filter.map(|rs| receiver_reach(&frame, rs, opts.sectors.max(1), opts.bands.max(1)));
-        let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max, None);
+        let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max, None, false);
         plan.stats.triangles = triangles;
         plan.stats.culled = culled;
         plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -191,9 +191,11 @@ impl SpanPlan {
     /// item's ends given by `ends`, so the segments are not copied): each segment cut as a
     /// piece whose two bounding edges are the segment itself (`pieces::decompose_segment`),
     /// its spans and cells made as a triangle's are, so that a receiver's walk yields the
-    /// segments that can cross its light triangle. `r_max`: the receiver filter, per cell
-    /// of `opts`' n x m the largest r of the receivers reading it (as `receiver_cell`
-    /// computes it), or None for a plan that serves any point.
+    /// segments that can cross its light triangle. The entries name the segment itself
+    /// (its index in `items`), not its piece, and the pieces are not kept: the query reads
+    /// one record a candidate. `r_max`: the receiver filter, per cell of `opts`' n x m the
+    /// largest r of the receivers reading it (as `receiver_cell` computes it), or None for
+    /// a plan that serves any point; `thin`: the thinning filter (`from_items`).
     pub(crate) fn of_segments<T: Sync>(
         frame: LightFrame,
         items: &[T],
@@ -210,6 +212,7 @@ impl SpanPlan {
             |t, id, out| decompose_segment(&ends(t), id, out),
             r_max,
             thin,
+            true,
         );
         plan.stats.build_s = start.elapsed().as_secs_f64();
         plan
@@ -227,11 +230,13 @@ impl SpanPlan {
         cut: impl Fn(&T, u32, &mut Vec<Piece>) -> AxisContact + Sync,
         r_max: Option<Vec<f64>>,
         thin: Option<&Thin>,
+        name_items: bool,
     ) -> SpanPlan {
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
         let thin = thin.filter(|_| m <= 64);
         let scan = Scan {
             thin,
+            name_items,
             n,
             m,
             sector_needed: r_max.as_ref().map(|rm| {
@@ -249,7 +254,7 @@ impl SpanPlan {
             .enumerate()
             .map(|(ci, chunk)| scan.chunk(ci, chunk, &cut))
             .collect();
-        let g = gather(parts);
+        let g = gather(parts, name_items);
         let (spans, sector_start) = sort_spans(g.spans, n);
         let counts = scan.count_entries(&spans, &sector_start);
         drop(scan);
@@ -543,6 +548,9 @@ struct Scan<'f> {
     sector_needed: Option<Vec<bool>>,
     /// The thinning filter, where the plan has one.
     thin: Option<&'f Thin<'f>>,
+    /// Whether the entries name their item (segments: `of_segments`) rather than their
+    /// piece, the pieces then dropped with their chunk.
+    name_items: bool,
     sector_limits: Vec<[(f64, [f64; 2]); 2]>,
 }
 
@@ -580,7 +588,15 @@ impl Scan<'_> {
             self.spans_of(pi as u32, p, &mut part.spans, &mut part.thinned);
         }
         part.decomposed = part.pieces.len();
-        keep_referenced(&mut part);
+        if self.name_items {
+            for sp in &mut part.spans {
+                sp.entry.piece = part.pieces[sp.entry.piece as usize].tri;
+            }
+            part.pieces = Vec::new();
+            part.spans.shrink_to_fit();
+        } else {
+            keep_referenced(&mut part);
+        }
         part
     }
 
@@ -710,8 +726,9 @@ struct Gathered {
     thinned: usize,
 }
 
-/// The parts of the scan in chunk order, gathered (see `Gathered`).
-fn gather(parts: Vec<Part>) -> Gathered {
+/// The parts of the scan in chunk order, gathered (see `Gathered`); with `name_items`, the
+/// spans already name their items and keep their ids.
+fn gather(parts: Vec<Part>, name_items: bool) -> Gathered {
     let mut pieces = PieceStore::with_shift(
         parts.len(),
         parts.iter().map(|p| p.pieces.len()).max().unwrap_or(0),
@@ -726,7 +743,7 @@ fn gather(parts: Vec<Part>) -> Gathered {
     };
     for (ci, p) in parts.into_iter().enumerate() {
         g.decomposed += p.decomposed;
-        let base = pieces.base(ci);
+        let base = if name_items { 0 } else { pieces.base(ci) };
         g.spans.extend(p.spans.iter().map(|s| {
             let mut s = *s;
             s.entry.piece |= base;
