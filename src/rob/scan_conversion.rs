@@ -481,9 +481,12 @@ fn sector_limits(n: u32) -> Vec<[(f64, [f64; 2]); 2]> {
 
 /// The spans ordered by (sector, r_min, piece), with where each sector's start (n + 1
 /// offsets): bucketed by sector (a counting sort, stable), then each sector's sorted in
-/// parallel. That one order sorts every cell (the scatter into cells keeps it); each piece
-/// has at most one span per sector, so the key is unique and the order does not depend on
-/// the thread count.
+/// parallel. That one order sorts every cell (the scatter into cells keeps it). Each piece
+/// has at most one span per sector, so the key is unique; in a plan over segments, whose
+/// entries name the segment, a segment cut in two pieces (through the axis, or across
+/// theta = 0) could repeat a key in a one-sector plan, and such ties keep one order too:
+/// each sector is sorted on one thread from the same input, so nothing depends on the
+/// thread count.
 fn sort_spans(spans: Vec<Span>, n: u32) -> (Vec<Span>, Vec<usize>) {
     let mut start = vec![0usize; n as usize + 1];
     for s in &spans {
