@@ -89,7 +89,8 @@ pub(crate) struct Entry {
     /// `hav(psi_max) = (1 - cos psi_max) / 2`, rounded up.
     pub(crate) hav_psi_max: f32,
     /// Id of its piece in the plan's `PieceStore`; in a plan over segments
-    /// (`SpanPlan::of_segments`), the segment's own index.
+    /// (`SpanPlan::of_segments`), the segment's own index, and in a thinned plan's cells
+    /// also the slabs that need it above `scan_conversion::SLAB_SHIFT`.
     pub(crate) piece: u32,
 }
 
@@ -118,8 +119,8 @@ impl CellArrays {
 pub(super) struct Span {
     pub(super) sector: u32,
     pub(super) bands: [u32; 2],
-    /// Where the scan thinned the entries (`SpanPlan::thinned`): the bands whose cells store
-    /// the span, bit j for band `bands[0] + j`.
+    /// Where the scan thinned the entries (`SpanPlan::thinned`): for band `bands[0] + j`,
+    /// bits `SLABS j` up: the slabs of its cell that need the span (`Span::slabs`).
     pub(super) mask: u64,
     pub(super) entry: Entry,
 }
@@ -237,7 +238,7 @@ impl SpanPlan {
     pub(super) fn stores(&self, k: usize, sector: usize, band: u32) -> bool {
         let s = &self.spans[k];
         if self.thinned {
-            s.mask >> (band - s.bands[0]) & 1 == 1
+            s.slabs(band) != 0
         } else {
             self.wanted(sector * self.m as usize + band as usize, s.entry.r_min)
         }

@@ -42,8 +42,9 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use super::cells::cell_index;
 use super::cells::{Rob, SpanPlan};
-use super::scan_conversion::{RobOptions, Thin};
+use super::scan_conversion::{RobOptions, Thin, ITEM_MASK, SLABS, SLAB_SHIFT};
 use super::topology::Topology;
 use crate::light::LinearLight;
 use crate::visibility::axis::{classify, AxisContact, Contact};
@@ -302,6 +303,9 @@ pub struct EventShared {
     verts: Vec<DVec3>,
     faces: Vec<[u32; 3]>,
     fallback: OnceLock<Brute>,
+    /// Where the plan's entries carry their slabs (`scan_conversion::Thin`): per cell, the
+    /// r from which a receiver is in slab 1 (`ReceiverBoxes::split`).
+    split: Option<Vec<f64>>,
 }
 
 impl EventShared {
@@ -364,11 +368,13 @@ pub fn plan(
     let wedge = |e: u32, cell: usize| {
         boxes
             .as_ref()
-            .is_none_or(|b| b.may_be_silhouette(&recs[e as usize])(cell))
+            .map_or(u8::MAX, |b| b.may_be_silhouette(&recs[e as usize])(cell))
     };
     let thin: Option<&Thin> = boxes.is_some().then_some(&wedge);
     let mut plan = SpanPlan::of_segments(frame, recs, |r| [r.u, r.v], opts, r_max, thin);
-    drop(boxes);
+    // Where the scan thinned (its entries then carry their slabs), the query needs the
+    // cells' splits.
+    let split = boxes.and_then(|b| plan.thinned.then_some(b.split));
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.build_s = start.elapsed().as_secs_f64();
@@ -379,6 +385,7 @@ pub fn plan(
         verts,
         faces,
         fallback: OnceLock::new(),
+        split,
     };
     (plan, Arc::new(shared))
 }
@@ -387,12 +394,17 @@ pub fn plan(
 /// (radial, tangential, z about the sector's middle angle), for the wedge filter: an edge of
 /// two faces is a silhouette from P only where P is on the same side of both faces' planes
 /// taken with their faces' sides (module doc: the steps cancel otherwise), so an edge whose
-/// two planes' signs are fixed and opposite over a cell's box never carries an event for
-/// any receiver of the cell, and the cell need not store it.
+/// two planes' signs are fixed and opposite over a box of receivers never carries an event
+/// for any of them. Each cell's receivers are split into `SLABS` slabs by their distance r
+/// from the axis (below and from the middle of the cell's r range), each with its own box:
+/// a cell stores an edge that some slab needs, and tells the query which slabs do.
 struct ReceiverBoxes {
-    /// Per cell: the box's centre (frame coordinates) and half extents along the axes;
-    /// None where no receiver reads the cell.
+    /// Per cell and slab (index cell * SLABS + slab): the box's centre (frame coordinates)
+    /// and half extents along the axes; None where no receiver is in the slab.
     boxes: Vec<Option<(DVec3, DVec3)>>,
+    /// Per cell: the r from which its receivers are in slab 1 (infinite for a cell no
+    /// receiver reads).
+    split: Vec<f64>,
     /// Per sector: (cos, sin) of its middle angle.
     axes: Vec<(f64, f64)>,
     m: u32,
@@ -408,6 +420,21 @@ struct ReceiverBoxes {
 /// first and keeps every decision certain at the cost of the thinnest wedges.
 const WEDGE_MARGIN: f64 = 1e-9;
 
+/// Receivers a cell needs (as estimated from a sample) for them to be split into two
+/// slabs.
+const SPLIT_MIN_RECEIVERS: usize = 128;
+
+/// One receiver in this many chooses the cells' splits.
+const SPLIT_SAMPLE: usize = 16;
+
+/// The slab of a receiver at distance `r` from the axis in a cell split at `split`: the
+/// build and the query both decide it so, from the same r (`receiver_cell`'s, the light
+/// plane's `r_p`: the same hypot).
+#[inline]
+fn slab_of(r: f64, split: f64) -> usize {
+    (r >= split) as usize
+}
+
 impl ReceiverBoxes {
     fn of(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> ReceiverBoxes {
         let axes: Vec<(f64, f64)> = (0..n)
@@ -416,45 +443,93 @@ impl ReceiverBoxes {
                 (t.cos(), t.sin())
             })
             .collect();
-        // In parallel over fixed chunks: a run of consecutive receivers in one cell
-        // (neighbouring pixels, mostly) kept as one box and r_max; then the runs merged in
-        // order (min and max: the result does not depend on the chunks).
-        type Part = (u32, DVec3, DVec3, f64);
-        let runs: Vec<Vec<Part>> = rs
+        let cells = (n * m) as usize;
+        // A receiver's cell, r and point in its sector's axes.
+        let place = |x: DVec3| {
+            let p = frame.to_frame(x);
+            let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
+            let (c, s) = axes[(cell / m) as usize];
+            (
+                cell as usize,
+                r,
+                DVec3::new(p.x * c + p.y * s, p.y * c - p.x * s, p.z),
+            )
+        };
+        // In parallel over fixed chunks, a run of consecutive receivers in one cell
+        // (neighbouring pixels, mostly) kept as one entry, the runs merged in order (min,
+        // max and sums: the result does not depend on the chunks). First every
+        // `SPLIT_SAMPLE`th receiver, for each cell's r range and a count of its receivers;
+        // any split serves (the build and the query place a receiver by the same split),
+        // so a sample chooses it. Then every receiver, for the slabs' boxes and r_max.
+        let sampled: Vec<Vec<(usize, f64, f64, u32)>> = rs
             .par_chunks(4096)
             .map(|ch| {
-                let mut out: Vec<Part> = Vec::new();
-                for &x in ch {
-                    let p = frame.to_frame(x);
-                    let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
-                    let (c, s) = axes[(cell / m) as usize];
-                    let q = DVec3::new(p.x * c + p.y * s, p.y * c - p.x * s, p.z);
+                let mut out: Vec<(usize, f64, f64, u32)> = Vec::new();
+                for &x in ch.iter().step_by(SPLIT_SAMPLE) {
+                    let (cell, r, _) = place(x);
                     match out.last_mut() {
-                        Some((k, lo, hi, rm)) if *k == cell => {
-                            (*lo, *hi, *rm) = (lo.min(q), hi.max(q), rm.max(r));
+                        Some((k, lo, hi, c)) if *k == cell => {
+                            (*lo, *hi, *c) = (lo.min(r), hi.max(r), *c + 1)
                         }
-                        _ => out.push((cell, q, q, r)),
+                        _ => out.push((cell, r, r, 1)),
                     }
                 }
                 out
             })
             .collect();
-        let mut lohi = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); (n * m) as usize];
-        let mut r_max = vec![0.0f64; (n * m) as usize];
-        for (cell, lo, hi, r) in runs.into_iter().flatten() {
-            let b = &mut lohi[cell as usize];
+        let mut r_lo = vec![f64::INFINITY; cells];
+        let mut r_hi = vec![f64::NEG_INFINITY; cells];
+        let mut count = vec![0u32; cells];
+        for (cell, lo, hi, c) in sampled.into_iter().flatten() {
+            r_lo[cell] = r_lo[cell].min(lo);
+            r_hi[cell] = r_hi[cell].max(hi);
+            count[cell] += c;
+        }
+        // A cell read by few receivers gains less from two boxes than the second box test
+        // of each of its entries costs: it keeps one slab (slab 1, from any r).
+        let split: Vec<f64> = (0..cells)
+            .map(|c| {
+                if count[c] as usize * SPLIT_SAMPLE >= SPLIT_MIN_RECEIVERS && r_lo[c] < r_hi[c] {
+                    0.5 * (r_lo[c] + r_hi[c])
+                } else {
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect();
+        type Run = (usize, DVec3, DVec3, f64);
+        let runs: Vec<Vec<Run>> = rs
+            .par_chunks(4096)
+            .map(|ch| {
+                let mut out: Vec<Run> = Vec::new();
+                for &x in ch {
+                    let (cell, r, q) = place(x);
+                    let v = cell * SLABS + slab_of(r, split[cell]);
+                    match out.last_mut() {
+                        Some((k, lo, hi, rm)) if *k == v => {
+                            (*lo, *hi, *rm) = (lo.min(q), hi.max(q), rm.max(r))
+                        }
+                        _ => out.push((v, q, q, r)),
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut lohi = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); cells * SLABS];
+        let mut r_max = vec![0.0f64; cells];
+        for (v, lo, hi, r) in runs.into_iter().flatten() {
+            let b = &mut lohi[v];
             *b = (b.0.min(lo), b.1.max(hi));
-            let rm = &mut r_max[cell as usize];
+            let rm = &mut r_max[v / SLABS];
             *rm = rm.max(r);
         }
         let boxes = lohi
             .iter()
             .enumerate()
-            .map(|(cell, &(lo, hi))| {
+            .map(|(v, &(lo, hi))| {
                 if !(lo.cmple(hi).all() && lo.is_finite() && hi.is_finite()) {
                     return None;
                 }
-                let (c, s) = axes[cell / m as usize];
+                let (c, s) = axes[v / SLABS / m as usize];
                 let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
                 let centre = DVec3::new(mid.x * c - mid.y * s, mid.x * s + mid.y * c, mid.z);
                 let pad = WEDGE_MARGIN * (centre.length() + half.length());
@@ -463,47 +538,58 @@ impl ReceiverBoxes {
             .collect();
         ReceiverBoxes {
             boxes,
+            split,
             axes,
             m,
             r_max,
         }
     }
 
-    /// For edge `r`: a test of cells, false for a cell from no point of whose box `r` is a
-    /// silhouette (then no receiver of the cell gets a step from it). Always true but for
-    /// an edge of two faces.
-    fn may_be_silhouette<'b>(&'b self, r: &EdgeRec) -> impl Fn(usize) -> bool + 'b {
+    /// For edge `r`: per cell, the slabs (bit k: slab k) from some point of whose box `r`
+    /// can be a silhouette (the others get no step from it): every slab with receivers
+    /// but for an edge of two faces.
+    fn may_be_silhouette<'b>(&'b self, r: &EdgeRec) -> impl Fn(usize) -> u8 + 'b {
         // Per face: n (`FacePlane`), whose sign of n . (Q - u) is fixed and opposite for the
         // two faces over a box where the edge is no silhouette; and the tolerance's scale.
         let planes = (r.faces == 2).then(|| r.planes.map(|f| (f.n, WEDGE_MARGIN * f.scale)));
         let u = r.u;
         move |cell: usize| {
-            let (Some(planes), Some((centre, half))) = (planes, self.boxes[cell]) else {
-                return true;
-            };
             let (c, s) = self.axes[cell / self.m as usize];
-            let cu = centre - u;
-            // |Q - u| over the box, bounded by L1 norms (no square root a cell; the
-            // margin is then at most sqrt(3) larger).
-            let reach = cu.abs().element_sum() + half.element_sum();
-            // +1 or -1 where the sign is fixed over the box, 0 where the box reaches the
-            // plane.
-            let sign = |(n, scale): (DVec3, f64)| -> i32 {
-                let mid = n.dot(cu);
-                let rad = half.x * (n.x * c + n.y * s).abs()
-                    + half.y * (n.y * c - n.x * s).abs()
-                    + half.z * n.z.abs();
-                let tol = scale * reach;
-                if mid - rad > tol {
-                    1
-                } else if mid + rad < -tol {
-                    -1
-                } else {
-                    0
+            let mut bits = 0u8;
+            for k in 0..SLABS {
+                let Some((centre, half)) = self.boxes[cell * SLABS + k] else {
+                    continue;
+                };
+                let Some(planes) = planes else {
+                    bits |= 1 << k;
+                    continue;
+                };
+                let cu = centre - u;
+                // |Q - u| over the box, bounded by L1 norms (no square root a box; the
+                // margin is then at most sqrt(3) larger).
+                let reach = cu.abs().element_sum() + half.element_sum();
+                // +1 or -1 where the sign is fixed over the box, 0 where the box reaches
+                // the plane.
+                let sign = |(n, scale): (DVec3, f64)| -> i32 {
+                    let mid = n.dot(cu);
+                    let rad = half.x * (n.x * c + n.y * s).abs()
+                        + half.y * (n.y * c - n.x * s).abs()
+                        + half.z * n.z.abs();
+                    let tol = scale * reach;
+                    if mid - rad > tol {
+                        1
+                    } else if mid + rad < -tol {
+                        -1
+                    } else {
+                        0
+                    }
+                };
+                let s0 = sign(planes[0]);
+                if s0 == 0 || sign(planes[1]) != -s0 {
+                    bits |= 1 << k;
                 }
-            };
-            let s0 = sign(planes[0]);
-            s0 == 0 || sign(planes[1]) != -s0
+            }
+            bits
         }
     }
 }
@@ -630,7 +716,21 @@ impl EventClipper<'_> {
         let mut result = Ok(());
         let (r_p, z_p) = (lp.r_p, lp.z_p);
         let edges = &self.shared.edges;
+        // The bit of this receiver's slab in a thinned plan's entries: an entry without it
+        // is no silhouette from anywhere in the slab's box.
+        let slab = self.shared.split.as_ref().map(|split| {
+            let cell = cell_index(cyl.theta, cyl.hav_phi, self.rob.n, self.rob.m) as usize;
+            1u32 << (SLAB_SHIFT as usize + slab_of(r_p, split[cell]))
+        });
         self.rob.for_each_candidate(&cyl, &mut tested, |piece| {
+            let piece = match slab {
+                Some(bit) if piece & bit == 0 => {
+                    c.passed += 1;
+                    return true;
+                }
+                Some(_) => piece & ITEM_MASK,
+                None => piece,
+            };
             let r = &edges.recs[piece as usize];
             let (u, v) = (r.u, r.v);
             let (du, dv) = (lp.delta(u), lp.delta(v));
@@ -941,6 +1041,80 @@ mod tests {
         };
         assert_eq!(ends(&es), ends(&alone));
         assert_eq!(es.recs.iter().filter(|r| r.faces == 1).count(), 3);
+    }
+
+    #[test]
+    fn a_cell_read_by_many_receivers_is_split_into_slabs_that_keep_the_answers() {
+        // A corrugated sheet (every edge a fold) over a floor of 2,025 receivers, one cell
+        // in all (1 x 1): the cell is split, and some edges are stored for one slab only.
+        let l = light(DVec3::new(-1.0, 0.2, 4.0), DVec3::new(1.0, -0.1, 4.2));
+        let k = 16;
+        let at = |i: usize, j: usize| {
+            let (x, y) = (
+                2.0 * i as f64 / k as f64 - 1.0,
+                2.0 * j as f64 / k as f64 - 1.0,
+            );
+            DVec3::new(x, y, 2.0 + 0.15 * (3.0 * x).sin() * (3.0 * y).cos())
+        };
+        let tris: Vec<[DVec3; 3]> = (0..k * k)
+            .flat_map(|q| {
+                let (i, j) = (q % k, q / k);
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                [[a, b, c], [a, c, d]]
+            })
+            .collect();
+        let occ = Occluders::from_triangles(tris);
+        let xs: Vec<DVec3> = (0..45 * 45)
+            .map(|k| {
+                DVec3::new(
+                    (k % 45) as f64 / 9.0 - 2.6,
+                    (k / 45) as f64 / 9.0 - 2.7,
+                    1.3,
+                )
+            })
+            .collect();
+        let opts = RobOptions {
+            sectors: 1,
+            bands: 1,
+            cull: false,
+            outside: Vec::new(),
+        };
+        let filtered = EventClipper::build_for(&l, &occ, &opts, &xs);
+        let whole = EventClipper::build(&l, &occ, &opts);
+        let split = filtered.shared.split.as_ref().expect("a thinned plan");
+        assert!(split[0].is_finite(), "the one cell is split");
+        let slabs: Vec<u32> = filtered
+            .rob
+            .cells
+            .piece
+            .iter()
+            .map(|&p| p >> SLAB_SHIFT)
+            .collect();
+        assert!(slabs.iter().all(|&b| b != 0));
+        assert!(
+            slabs.iter().any(|&b| b == 1 || b == 2),
+            "no entry for one slab only"
+        );
+        // Each receiver gets the answer of the buffer built for every point.
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let (mut ca, mut cb) = (QueryCounters::default(), QueryCounters::default());
+        let n = Some(DVec3::Z);
+        for &x in &xs {
+            filtered.visible_at(x, n, (u32::MAX, u32::MAX), &mut a, &mut ca);
+            whole.visible_at(x, n, (u32::MAX, u32::MAX), &mut b, &mut cb);
+            assert_eq!(a.len(), b.len(), "{x}: {a:?} {b:?}");
+            for (p, q) in a.iter().zip(&b) {
+                // The same events in another order of candidates: equal to rounding.
+                assert!(
+                    (p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12,
+                    "{x}"
+                );
+            }
+        }
+        // The same events from fewer records read: the slabs left candidates out.
+        assert_eq!((ca.fallbacks, cb.fallbacks), (0, 0));
+        assert_eq!(ca.events, cb.events);
+        assert!(ca.events > 0 && ca.clipped < cb.clipped, "{ca:?} {cb:?}");
     }
 
     #[test]

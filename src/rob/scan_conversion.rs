@@ -220,7 +220,8 @@ impl SpanPlan {
 
     /// The scan of `items` (frame triangles or segments) cut into pieces by `cut`: the
     /// receiver filter `r_max` (`receiver_reach`), the thinning filter `thin` (applied
-    /// where the plan has at most 64 bands, a span's cells being kept in one u64), the
+    /// where the plan has at most 32 bands, a span's cells and slabs being kept in one
+    /// u64, and at most 2^30 items), the
     /// parallel scan-conversion, the spans gathered and sorted, and each cell's entry
     /// count. The statistics' triangle counts are the caller's to fill.
     fn from_items<T: Sync>(
@@ -233,7 +234,8 @@ impl SpanPlan {
         name_items: bool,
     ) -> SpanPlan {
         let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
-        let thin = thin.filter(|_| m <= 64);
+        let thin =
+            thin.filter(|_| m as usize * SLABS <= 64 && items.len() <= ITEM_MASK as usize + 1);
         let scan = Scan {
             thin,
             name_items,
@@ -393,7 +395,11 @@ impl SpanPlan {
                                 t1[*at] = e.th_max;
                                 ph[*at] = e.hav_phi_max;
                                 ps[*at] = e.hav_psi_max;
-                                pc[*at] = e.piece;
+                                pc[*at] = if self.thinned {
+                                    e.piece | (s.slabs(j) as u32) << SLAB_SHIFT
+                                } else {
+                                    e.piece
+                                };
                             }
                             *at += 1;
                         }
@@ -536,10 +542,32 @@ struct Part {
     thinned: usize,
 }
 
-/// A thinning filter of the scan: `thin(item, cell)` false where no receiver reading the
-/// cell needs the item's entry there (`rob::events`: an edge that is no silhouette from
-/// anywhere in the box of the cell's receivers).
-pub(crate) type Thin<'t> = dyn Fn(u32, usize) -> bool + Sync + 't;
+/// A thinning filter of the scan: `thin(item, cell)` says which of the cell's `SLABS`
+/// slabs of receivers (bit k: slab k) need the item's entry there, 0 where none does
+/// (`rob::events`: an edge that is no silhouette from anywhere in a slab's box). A kept
+/// entry carries its slabs' bits above `SLAB_SHIFT` of its id, for the query to test.
+pub(crate) type Thin<'t> = dyn Fn(u32, usize) -> u8 + Sync + 't;
+
+/// Slabs of a cell's receivers under a thinning filter (split by distance from the axis).
+pub(crate) const SLABS: usize = 2;
+
+/// Where a thinned entry's slab bits start in its id (`Thin`): ids stay below 2^30.
+pub(crate) const SLAB_SHIFT: u32 = 30;
+
+/// The id part of a thinned entry's `piece`.
+pub(crate) const ITEM_MASK: u32 = (1 << SLAB_SHIFT) - 1;
+
+/// The bits of a cell's slabs.
+const SLAB_BITS: u8 = (1 << SLABS) - 1;
+
+impl Span {
+    /// Where the scan thinned the entries: the slabs (bit k: slab k) of band `band`'s cell
+    /// that need the span, 0 where the cell does not store it.
+    #[inline]
+    pub(super) fn slabs(&self, band: u32) -> u8 {
+        (self.mask >> ((band - self.bands[0]) as usize * SLABS)) as u8 & SLAB_BITS
+    }
+}
 
 /// The scan-conversion's settings, shared by every chunk.
 struct Scan<'f> {
@@ -638,10 +666,9 @@ impl Scan<'_> {
                     for j in b0..=b1 {
                         let cell = base + j as usize;
                         if self.wanted(cell, r_min) {
-                            if thin(p.tri, cell) {
-                                mask |= 1 << (j - b0);
-                            } else {
-                                *thinned += 1;
+                            match thin(p.tri, cell) & SLAB_BITS {
+                                0 => *thinned += 1,
+                                bits => mask |= (bits as u64) << ((j - b0) as usize * SLABS),
                             }
                         }
                     }
@@ -677,7 +704,7 @@ impl Scan<'_> {
             for s in &spans[sector_start[i]..sector_start[i + 1]] {
                 for j in s.bands[0]..=s.bands[1] {
                     let kept = match self.thin {
-                        Some(_) => s.mask >> (j - s.bands[0]) & 1 == 1,
+                        Some(_) => s.slabs(j) != 0,
                         None => self.wanted(i * m + j as usize, s.entry.r_min),
                     };
                     if kept {
