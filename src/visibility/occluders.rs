@@ -144,37 +144,41 @@ impl Occluders {
         // In parallel over fixed chunks of triangles, each chunk's meshes hit by the light
         // segment and its winding sums, then the chunks added in order: the same result
         // whatever the thread count.
+        // Each chunk's sums cover only the meshes it holds (a mesh's triangles are
+        // consecutive, so a few), not every mesh of the scene once a chunk.
         let want = &ok;
-        let parts: Vec<(Vec<bool>, Vec<f64>)> = self
+        let parts: Vec<(usize, Vec<bool>, Vec<f64>)> = self
             .tris
             .par_chunks(CULL_CHUNK)
             .zip(self.mesh_of.par_chunks(CULL_CHUNK))
             .map(|(tris, meshes)| {
-                let mut hit = vec![false; want.len()];
-                let mut winding = vec![0.0f64; want.len() * k];
+                let lo = meshes.iter().min().map_or(0, |&m| m as usize);
+                let hi = meshes.iter().max().map_or(0, |&m| m as usize + 1);
+                let mut hit = vec![false; hi - lo];
+                let mut winding = vec![0.0f64; (hi - lo) * k];
                 for (t, &m) in tris.iter().zip(meshes) {
-                    let m = m as usize;
-                    if !want[m] || hit[m] {
+                    let (m, i) = (m as usize, m as usize - lo);
+                    if !want[m] || hit[i] {
                         continue;
                     }
                     if segment_hits_triangle(la, lb, t) {
-                        hit[m] = true;
+                        hit[i] = true;
                         continue;
                     }
-                    winding[m * k] += solid_angle(t, mid);
+                    winding[i * k] += solid_angle(t, mid);
                     for (j, &p) in outside.iter().enumerate() {
-                        winding[m * k + 1 + j] += solid_angle(t, p);
+                        winding[i * k + 1 + j] += solid_angle(t, p);
                     }
                 }
-                (hit, winding)
+                (lo, hit, winding)
             })
             .collect();
         let mut winding = vec![0.0f64; ok.len() * k];
-        for (hit, w) in parts {
-            for (o, h) in ok.iter_mut().zip(hit) {
+        for (lo, hit, w) in parts {
+            for (o, h) in ok[lo..].iter_mut().zip(hit) {
                 *o &= !h;
             }
-            for (a, b) in winding.iter_mut().zip(w) {
+            for (a, b) in winding[lo * k..].iter_mut().zip(w) {
                 *a += b;
             }
         }
