@@ -88,6 +88,10 @@ struct Seen {
     entries: usize,
     entries_filtered: usize,
     thinned: usize,
+    /// Edges left out before the scan as a silhouette from no light point, and the pieces
+    /// of those kept, of the buffers built for any point.
+    unseen: usize,
+    pieces: usize,
 }
 
 /// The light part (in s) above the plane through `x` with normal `n`.
@@ -138,6 +142,8 @@ fn agree(
         seen.entries += evs[0].build_stats().entries;
         seen.entries_filtered += evs[1].build_stats().entries;
         seen.thinned += evs[1].build_stats().thinned;
+        seen.unseen += evs[0].build_stats().unseen;
+        seen.pieces += evs[0].build_stats().pieces;
         assert_eq!(
             evs[0].build_stats().thinned,
             0,
@@ -249,6 +255,14 @@ fn closed_meshes_culled_or_not_and_pierced() {
             "spheres cull {cull}: the wedge filter left out {} entries, {} kept",
             s.thinned,
             s.entries_filtered
+        );
+        // Most of a sphere's folds face the whole light or face away from all of it:
+        // left out before the scan, or that filter went untested.
+        assert!(
+            s.unseen >= s.pieces,
+            "spheres cull {cull}: {} edges unseen from the light, {} pieces kept",
+            s.unseen,
+            s.pieces
         );
     }
 }

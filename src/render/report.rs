@@ -105,13 +105,22 @@ impl RenderReport {
                     } else {
                         String::new()
                     };
+                    let unseen = if b.unseen > 0 {
+                        format!(
+                            " ({} edges no light point sees as a silhouette left out)",
+                            b.unseen
+                        )
+                    } else {
+                        String::new()
+                    };
                     s += &format!(
-                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces, {} spans, {} entries{} in {} cells, {:.1} MiB, built in {:.3} s\n",
+                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces{}, {} spans, {} entries{} in {} cells, {:.1} MiB, built in {:.3} s\n",
                         i + 1,
                         b.triangles,
                         b.culled,
                         b.edge_on,
                         b.pieces,
+                        unseen,
                         b.spans,
                         b.entries,
                         thinned,

@@ -29,9 +29,10 @@
 //!
 //! Which edges: faces are welded by their exact vertex coordinates; edges between two
 //! faces of one plane with the faces on either side never are silhouettes and are left
-//! out; edge-on faces (whose plane holds the axis) cast no shadow by the convention of
-//! `visibility::axis`, and degenerate faces (zero area) none by the same measure-zero
-//! argument, so neither takes part. The buffer over the remaining edges is the triangle
+//! out, and so are edges that no point of the light sees as a silhouette (`unseen_fold`:
+//! such an edge is a silhouette from no receiver either); edge-on faces (whose plane holds
+//! the axis) cast no shadow by the convention of `visibility::axis`, and degenerate faces
+//! (zero area) none by the same measure-zero argument, so neither takes part. The buffer over the remaining edges is the triangle
 //! buffer's scan-conversion over segments (`SpanPlan::of_segments`): its five formulas
 //! admit every edge that can cross a receiver's light triangle.
 
@@ -110,6 +111,9 @@ pub struct EdgeSet {
     pub faces: usize,
     /// Edges before dropping the flat ones.
     pub welded: usize,
+    /// Edges of two faces left out because no point of the light sees them as a
+    /// silhouette (`unseen_fold`).
+    pub unseen: usize,
 }
 
 /// One edge as a query reads it: its ends, and the planes of its first two faces (`faces`
@@ -193,6 +197,7 @@ impl EdgeSet {
         // then the records of the edges that keep any, made in place in edge order: the
         // records are most of a light's memory, so they are sized exactly, never grown.
         const FLAT_EDGE: u32 = u32::MAX;
+        const UNSEEN_EDGE: u32 = u32::MAX - 1;
         let kept = |k: usize| {
             topo.sides[topo.start[k] as usize..topo.start[k + 1] as usize]
                 .iter()
@@ -210,6 +215,9 @@ impl EdgeSet {
                 let mut opp = kept(k);
                 match (faces, opp.next(), opp.next()) {
                     (2, Some(w0), Some(w1)) if flat(ends(k).0, ends(k).1, w0, w1) => FLAT_EDGE,
+                    (2, Some(w0), Some(w1)) if unseen_fold(ends(k).0, ends(k).1, w0, w1) => {
+                        UNSEEN_EDGE
+                    }
                     _ => faces,
                 }
             })
@@ -219,7 +227,8 @@ impl EdgeSet {
         let mut extra = 0u32;
         for (k, &n) in counts.iter().enumerate() {
             es.welded += (n > 0) as usize;
-            if n > 0 && n != FLAT_EDGE {
+            es.unseen += (n == UNSEEN_EDGE) as usize;
+            if n > 0 && n != FLAT_EDGE && n != UNSEEN_EDGE {
                 made.push((k as u32, extra));
                 extra += n.saturating_sub(2);
             }
@@ -269,6 +278,42 @@ fn flat(u: DVec3, v: DVec3, w1: DVec3, w2: DVec3) -> bool {
     let (n1, n2) = (e.cross(w1 - u), e.cross(w2 - u));
     let vol = n1.dot(w2 - u);
     vol.abs() <= FLAT * n1.length() * (w2 - u).length() && n1.dot(n2) < 0.0
+}
+
+/// Whether the edge (u, v) of the faces (u, v, w1) and (u, v, w2), in the light's frame,
+/// is a silhouette from no point of the light (0, 0, z), z in [-1, 1]: then it carries no
+/// event for any receiver, and is left out. An event of a receiver P at light point L is
+/// where the segment P L crosses the edge at a point q strictly between them; every plane
+/// through the edge holds q, so P and L lie on opposite sides of each face's plane
+/// (n . (P - u) = -t n . (L - u) with t = |P - q| / |L - q| > 0), and the two faces' signs
+/// (`FacePlane`) agree from P exactly where they agree from L. Each face's n . (L - u) is
+/// affine in z, so its sign is fixed over the light where the ends give the same one; the
+/// edge is left out where both faces' signs are fixed and opposite, each beyond the wedge
+/// filter's margin (`WEDGE_MARGIN`, its error bound argued there for a box; the light is a
+/// box of no width).
+fn unseen_fold(u: DVec3, v: DVec3, w1: DVec3, w2: DVec3) -> bool {
+    let sign = |f: FacePlane| -> i32 {
+        let mut s = 0;
+        for z in [-1.0, 1.0] {
+            let d = DVec3::new(0.0, 0.0, z) - u;
+            let o = f.n.dot(d);
+            let tol = WEDGE_MARGIN * f.scale * d.abs().element_sum();
+            let here = if o > tol {
+                1
+            } else if o < -tol {
+                -1
+            } else {
+                return 0;
+            };
+            if s != 0 && here != s {
+                return 0;
+            }
+            s = here;
+        }
+        s
+    };
+    let s1 = sign(FacePlane::of(u, v, w1));
+    s1 != 0 && sign(FacePlane::of(u, v, w2)) == -s1
 }
 
 /// Why a receiver leaves the events path.
@@ -377,6 +422,7 @@ pub fn plan(
     let split = boxes.and_then(|b| plan.thinned.then_some(b.split));
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
+    plan.stats.unseen = edges.unseen;
     plan.stats.build_s = start.elapsed().as_secs_f64();
     let shared = EventShared {
         edges,
@@ -987,7 +1033,12 @@ mod tests {
             .map(|t| t.map(|p| frame.to_frame(p)))
             .collect();
         let (es, verts, faces) = EdgeSet::new(tris);
-        assert_eq!((es.faces, es.welded, es.len()), (12, 18, 12));
+        // The light is above the top face, over the cube in y (0.2 to 0.3) and past it in
+        // x: the top face sees all of it, the bottom face and the two y faces none, the x
+        // faces part. The bottom face's edges with the y faces join two faces that face
+        // away from every light point: no light point, so no receiver, sees them as a
+        // silhouette (`unseen_fold`), and they are left out.
+        assert_eq!((es.faces, es.welded, es.len(), es.unseen), (12, 18, 10, 2));
         assert_eq!((verts.len(), faces.len()), (8, 12));
         assert!(es.recs.iter().all(|r| r.faces == 2));
         // Two copies of the cube: every edge has four faces, none is flat (two pairs on
@@ -1047,14 +1098,16 @@ mod tests {
     fn a_cell_read_by_many_receivers_is_split_into_slabs_that_keep_the_answers() {
         // A corrugated sheet (every edge a fold) over a floor of 2,025 receivers, one cell
         // in all (1 x 1): the cell is split, and some edges are stored for one slab only.
-        let l = light(DVec3::new(-1.0, 0.2, 4.0), DVec3::new(1.0, -0.1, 4.2));
+        // The light is low over the sheet, so that many folds are silhouettes from some
+        // light point (`unseen_fold` leaves out the others before any cell).
+        let l = light(DVec3::new(-1.0, 0.2, 2.5), DVec3::new(1.0, -0.1, 2.7));
         let k = 16;
         let at = |i: usize, j: usize| {
             let (x, y) = (
                 2.0 * i as f64 / k as f64 - 1.0,
                 2.0 * j as f64 / k as f64 - 1.0,
             );
-            DVec3::new(x, y, 2.0 + 0.15 * (3.0 * x).sin() * (3.0 * y).cos())
+            DVec3::new(x, y, 2.0 + 0.2 * (3.0 * y).sin() * (3.0 * x).cos())
         };
         let tris: Vec<[DVec3; 3]> = (0..k * k)
             .flat_map(|q| {
@@ -1069,7 +1122,7 @@ mod tests {
                 DVec3::new(
                     (k % 45) as f64 / 9.0 - 2.6,
                     (k / 45) as f64 / 9.0 - 2.7,
-                    1.3,
+                    0.0,
                 )
             })
             .collect();
@@ -1176,5 +1229,38 @@ mod tests {
         }
         assert!(partial > 5, "{partial}");
         assert!(c.fallbacks as usize >= partial, "{c:?}");
+    }
+
+    proptest::proptest! {
+        /// `unseen_fold` leaves out no fold that a light point sees as a silhouette, and a
+        /// fold it leaves out is a silhouette from no receiver whose light triangle its
+        /// edge crosses: P = q + k (q - L), for q on the edge and L on the light, sees the
+        /// edge at L through q, and must find its two faces' signs opposite.
+        #[test]
+        fn an_unseen_fold_is_a_silhouette_from_no_light_point_and_no_receiver(
+            c in proptest::array::uniform12(-3.0f64..3.0),
+            at in proptest::collection::vec((0.01f64..0.99, -1.0f64..1.0, 0.01f64..20.0), 32),
+        ) {
+            let p = |i: usize| DVec3::new(c[3 * i], c[3 * i + 1], c[3 * i + 2]);
+            let (u, v, w1, w2) = (p(0), p(1), p(2), p(3));
+            let (f1, f2) = (FacePlane::of(u, v, w1), FacePlane::of(u, v, w2));
+            let unseen = unseen_fold(u, v, w1, w2);
+            for &(t, z, k) in &at {
+                let l = DVec3::new(0.0, 0.0, z);
+                let (o1, o2) = (f1.n.dot(l - u), f2.n.dot(l - u));
+                // Signs that agree from a light point, each clear of rounding (1e-6 of its
+                // scale): a silhouette from there, which must be kept.
+                let clear = |o: f64, f: &FacePlane| o.abs() > 1e-6 * f.scale * (l - u).length();
+                if clear(o1, &f1) && clear(o2, &f2) && (o1 > 0.0) == (o2 > 0.0) {
+                    proptest::prop_assert!(!unseen, "a silhouette from z = {z} left out");
+                }
+                if unseen {
+                    let q = u + t * (v - u);
+                    let x = q + k * (q - l);
+                    let (s1, s2) = (f1.n.dot(x - u), f2.n.dot(x - u));
+                    proptest::prop_assert!(s1 * s2 < 0.0, "a silhouette from {x}: {s1} {s2}");
+                }
+            }
+        }
     }
 }

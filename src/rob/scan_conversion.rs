@@ -270,6 +270,7 @@ impl SpanPlan {
             spans: spans.len(),
             entries: entries as usize,
             thinned: g.thinned,
+            unseen: 0,
             cells_filled,
             bytes: 0,
             groups: 0,

@@ -25,6 +25,10 @@ pub struct BuildStats {
     /// Entries the wedge filter left out (`rob::events`: in a cell, an edge that is a
     /// silhouette from none of the cell's receivers); 0 for other structures.
     pub thinned: usize,
+    /// Edges left out before the scan because no point of the light sees them as a
+    /// silhouette (`rob::events`: two faces whose planes keep fixed, opposite sides over
+    /// the whole light); 0 for other structures.
+    pub unseen: usize,
     /// Cells with at least one entry.
     pub cells_filled: usize,
     /// Bytes held by the structure (cells, entries, pieces); for a buffer laid out a range
