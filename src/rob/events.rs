@@ -127,6 +127,10 @@ struct EdgeRec {
     planes: [FacePlane; 2],
     faces: u32,
     more: u32,
+    /// For an edge of two faces, the sides (`PLUS`, `MINUS`) of which both faces' planes
+    /// can have some one light point (`light_sides`): the signs that a light point seeing
+    /// the edge as a silhouette can give both; 0 for other edges.
+    light: u8,
 }
 
 /// A face (u, v, w) on an edge (u, v) as its events need it: n = (v - u) x (w - u), and
@@ -239,15 +243,22 @@ impl EdgeSet {
                 let k = k as usize;
                 let (u, v) = ends(k);
                 let mut opp = kept(k).map(|w| FacePlane::of(u, v, w));
+                let planes = [
+                    opp.next().unwrap_or_default(),
+                    opp.next().unwrap_or_default(),
+                ];
+                let light = if counts[k] == 2 {
+                    light_sides(&planes[0], u) & light_sides(&planes[1], u)
+                } else {
+                    0
+                };
                 EdgeRec {
                     u,
                     v,
-                    planes: [
-                        opp.next().unwrap_or_default(),
-                        opp.next().unwrap_or_default(),
-                    ],
+                    planes,
                     faces: counts[k],
                     more,
+                    light,
                 }
             })
             .collect();
@@ -280,40 +291,50 @@ fn flat(u: DVec3, v: DVec3, w1: DVec3, w2: DVec3) -> bool {
     vol.abs() <= FLAT * n1.length() * (w2 - u).length() && n1.dot(n2) < 0.0
 }
 
+/// A face's plane has a light point on its positive side (n . (L - u) > 0, `FacePlane`).
+const PLUS: u8 = 1;
+/// A face's plane has a light point on its negative side.
+const MINUS: u8 = 2;
+
+/// The sides (`PLUS`, `MINUS`) of face plane `f` of an edge from `u` on which some point
+/// of the light (0, 0, z), z in [-1, 1], may lie: n . (L - u) is affine in z, so a side
+/// that neither end of the light is on beyond the wedge filter's margin (`WEDGE_MARGIN`,
+/// its error bound argued there for a box; the light is a box of no width) has no light
+/// point on it.
+fn light_sides(f: &FacePlane, u: DVec3) -> u8 {
+    let mut sides = 0;
+    for z in [-1.0, 1.0] {
+        let d = DVec3::new(0.0, 0.0, z) - u;
+        let o = f.n.dot(d);
+        let tol = WEDGE_MARGIN * f.scale * d.abs().element_sum();
+        if o >= -tol {
+            sides |= PLUS;
+        }
+        if o <= tol {
+            sides |= MINUS;
+        }
+    }
+    sides
+}
+
+/// The sides swapped (`PLUS` for `MINUS`): a receiver's signs for the faces of the edge
+/// where it has an event are the opposite of the light point's (`unseen_fold`).
+fn opposite(sides: u8) -> u8 {
+    ((sides & PLUS) << 1) | ((sides & MINUS) >> 1)
+}
+
 /// Whether the edge (u, v) of the faces (u, v, w1) and (u, v, w2), in the light's frame,
 /// is a silhouette from no point of the light (0, 0, z), z in [-1, 1]: then it carries no
 /// event for any receiver, and is left out. An event of a receiver P at light point L is
 /// where the segment P L crosses the edge at a point q strictly between them; every plane
 /// through the edge holds q, so P and L lie on opposite sides of each face's plane
-/// (n . (P - u) = -t n . (L - u) with t = |P - q| / |L - q| > 0), and the two faces' signs
-/// (`FacePlane`) agree from P exactly where they agree from L. Each face's n . (L - u) is
-/// affine in z, so its sign is fixed over the light where the ends give the same one; the
-/// edge is left out where both faces' signs are fixed and opposite, each beyond the wedge
-/// filter's margin (`WEDGE_MARGIN`, its error bound argued there for a box; the light is a
-/// box of no width).
+/// (n . (P - u) = -t n . (L - u) with t = |P - q| / |L - q| > 0): the two faces' signs
+/// (`FacePlane`) from P are the opposite of those from L, so they agree from P exactly
+/// where they agree from L. The edge is left out where no side is shared by both faces'
+/// `light_sides`; those it shares are kept in its record (`EdgeRec::light`), and the wedge
+/// filter asks a receiver's box for their opposite.
 fn unseen_fold(u: DVec3, v: DVec3, w1: DVec3, w2: DVec3) -> bool {
-    let sign = |f: FacePlane| -> i32 {
-        let mut s = 0;
-        for z in [-1.0, 1.0] {
-            let d = DVec3::new(0.0, 0.0, z) - u;
-            let o = f.n.dot(d);
-            let tol = WEDGE_MARGIN * f.scale * d.abs().element_sum();
-            let here = if o > tol {
-                1
-            } else if o < -tol {
-                -1
-            } else {
-                return 0;
-            };
-            if s != 0 && here != s {
-                return 0;
-            }
-            s = here;
-        }
-        s
-    };
-    let s1 = sign(FacePlane::of(u, v, w1));
-    s1 != 0 && sign(FacePlane::of(u, v, w2)) == -s1
+    light_sides(&FacePlane::of(u, v, w1), u) & light_sides(&FacePlane::of(u, v, w2), u) == 0
 }
 
 /// Why a receiver leaves the events path.
@@ -599,6 +620,9 @@ impl ReceiverBoxes {
         // two faces over a box where the edge is no silhouette; and the tolerance's scale.
         let planes = (r.faces == 2).then(|| r.planes.map(|f| (f.n, WEDGE_MARGIN * f.scale)));
         let u = r.u;
+        // The signs a receiver with an event from the edge gives both faces: the opposite
+        // of those of the light point it sees it at (`unseen_fold`).
+        let wanted = opposite(r.light);
         move |cell: usize| {
             let (c, s) = self.axes[cell / self.m as usize];
             let mut bits = 0u8;
@@ -614,24 +638,24 @@ impl ReceiverBoxes {
                 // |Q - u| over the box, bounded by L1 norms (no square root a box; the
                 // margin is then at most sqrt(3) larger).
                 let reach = cu.abs().element_sum() + half.element_sum();
-                // +1 or -1 where the sign is fixed over the box, 0 where the box reaches
+                // The sides (`PLUS`, `MINUS`) of the plane that points of the box may be
+                // on: one where the sign is fixed over the box, both where the box reaches
                 // the plane.
-                let sign = |(n, scale): (DVec3, f64)| -> i32 {
+                let sides = |(n, scale): (DVec3, f64)| -> u8 {
                     let mid = n.dot(cu);
                     let rad = half.x * (n.x * c + n.y * s).abs()
                         + half.y * (n.y * c - n.x * s).abs()
                         + half.z * n.z.abs();
                     let tol = scale * reach;
                     if mid - rad > tol {
-                        1
+                        PLUS
                     } else if mid + rad < -tol {
-                        -1
+                        MINUS
                     } else {
-                        0
+                        PLUS | MINUS
                     }
                 };
-                let s0 = sign(planes[0]);
-                if s0 == 0 || sign(planes[1]) != -s0 {
+                if sides(planes[0]) & sides(planes[1]) & wanted != 0 {
                     bits |= 1 << k;
                 }
             }
@@ -1235,7 +1259,9 @@ mod tests {
         /// `unseen_fold` leaves out no fold that a light point sees as a silhouette, and a
         /// fold it leaves out is a silhouette from no receiver whose light triangle its
         /// edge crosses: P = q + k (q - L), for q on the edge and L on the light, sees the
-        /// edge at L through q, and must find its two faces' signs opposite.
+        /// edge at L through q, and must find its two faces' signs opposite. A receiver
+        /// that sees a kept fold as a silhouette gives both faces a side of
+        /// `opposite(light sides)`, what the wedge filter asks of a box.
         #[test]
         fn an_unseen_fold_is_a_silhouette_from_no_light_point_and_no_receiver(
             c in proptest::array::uniform12(-3.0f64..3.0),
@@ -1245,20 +1271,25 @@ mod tests {
             let (u, v, w1, w2) = (p(0), p(1), p(2), p(3));
             let (f1, f2) = (FacePlane::of(u, v, w1), FacePlane::of(u, v, w2));
             let unseen = unseen_fold(u, v, w1, w2);
+            let wanted = opposite(light_sides(&f1, u) & light_sides(&f2, u));
+            proptest::prop_assert_eq!(unseen, wanted == 0);
             for &(t, z, k) in &at {
                 let l = DVec3::new(0.0, 0.0, z);
                 let (o1, o2) = (f1.n.dot(l - u), f2.n.dot(l - u));
                 // Signs that agree from a light point, each clear of rounding (1e-6 of its
                 // scale): a silhouette from there, which must be kept.
-                let clear = |o: f64, f: &FacePlane| o.abs() > 1e-6 * f.scale * (l - u).length();
-                if clear(o1, &f1) && clear(o2, &f2) && (o1 > 0.0) == (o2 > 0.0) {
+                let clear = |o: f64, f: &FacePlane, at: DVec3| o.abs() > 1e-6 * f.scale * (at - u).length();
+                if clear(o1, &f1, l) && clear(o2, &f2, l) && (o1 > 0.0) == (o2 > 0.0) {
                     proptest::prop_assert!(!unseen, "a silhouette from z = {z} left out");
                 }
+                let q = u + t * (v - u);
+                let x = q + k * (q - l);
+                let (s1, s2) = (f1.n.dot(x - u), f2.n.dot(x - u));
                 if unseen {
-                    let q = u + t * (v - u);
-                    let x = q + k * (q - l);
-                    let (s1, s2) = (f1.n.dot(x - u), f2.n.dot(x - u));
                     proptest::prop_assert!(s1 * s2 < 0.0, "a silhouette from {x}: {s1} {s2}");
+                } else if clear(s1, &f1, x) && clear(s2, &f2, x) && s1 * s2 > 0.0 {
+                    let side = if s1 > 0.0 { PLUS } else { MINUS };
+                    proptest::prop_assert!(wanted & side != 0, "{x} sees {side}, not {wanted}");
                 }
             }
         }
