@@ -41,7 +41,7 @@ pub fn holds(t: &[DVec3; 3], a: DVec3, b: DVec3) -> bool {
 /// triangle is marked open, so that back-face culling does not rely on the missing face.
 pub fn without_holders(mut occ: Occluders, light: &LinearLight) -> Occluders {
     let (a, b) = (light.a - occ.origin, light.b - occ.origin);
-    let keep: Vec<bool> = occ.tris.iter().map(|t| !holds(t, a, b)).collect();
+    let keep: Vec<bool> = occ.tris.par_iter().map(|t| !holds(t, a, b)).collect();
     if keep.iter().all(|&k| k) {
         return occ;
     }

@@ -36,8 +36,11 @@ pub struct Occluders {
 
 /// The triangles of `m`, each vertex the exact f64 of its f32, relative to the scene's
 /// origin: origin + p is the world point Embree's triangle stands for.
-fn mesh_triangles(m: &Mesh) -> impl Iterator<Item = [DVec3; 3]> + '_ {
-    (0..m.triangle_count()).map(move |i| m.triangle(i).map(to_d))
+/// The triangles of `m`, in order, in parallel.
+fn mesh_triangles(m: &Mesh) -> impl IndexedParallelIterator<Item = [DVec3; 3]> + '_ {
+    (0..m.triangle_count())
+        .into_par_iter()
+        .map(move |i| m.triangle(i).map(to_d))
 }
 
 fn to_d(p: [f32; 3]) -> DVec3 {
@@ -99,7 +102,9 @@ impl Occluders {
         for (mi, m) in meshes.enumerate() {
             o.orientation
                 .push(m.closed.then(|| m.signed_volume() > 0.0));
-            o.tris.extend(mesh_triangles(m));
+            // In parallel, in order (an indexed extend keeps it): a light's gather copies
+            // every triangle of the meshes it keeps.
+            o.tris.par_extend(mesh_triangles(m));
             o.mesh_of
                 .extend(std::iter::repeat_n(mi as u32, m.triangle_count()));
         }
