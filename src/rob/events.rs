@@ -307,10 +307,11 @@ fn light_sides(f: &FacePlane, u: DVec3) -> u8 {
         let d = DVec3::new(0.0, 0.0, z) - u;
         let o = f.n.dot(d);
         let tol = WEDGE_MARGIN * f.scale * d.abs().element_sum();
-        if o >= -tol {
+        // Written so that a NaN (never from finite frame coordinates) keeps both sides.
+        if !(o < -tol) {
             sides |= PLUS;
         }
-        if o <= tol {
+        if !(o > tol) {
             sides |= MINUS;
         }
     }
@@ -1253,6 +1254,19 @@ mod tests {
         }
         assert!(partial > 5, "{partial}");
         assert!(c.fallbacks as usize >= partial, "{c:?}");
+    }
+
+    #[test]
+    fn a_plane_whose_side_is_not_decided_keeps_both() {
+        let f = |n: DVec3| FacePlane { n, scale: 1.0 };
+        // The plane z = 0.5 through u: the light's lower end below it, the upper above.
+        let u = DVec3::new(1.0, 0.0, 0.5);
+        assert_eq!(light_sides(&f(DVec3::Z), u), PLUS | MINUS);
+        assert_eq!(light_sides(&f(DVec3::Z), DVec3::new(1.0, 0.0, 2.0)), MINUS);
+        assert_eq!(light_sides(&f(-DVec3::Z), DVec3::new(1.0, 0.0, 2.0)), PLUS);
+        assert_eq!(light_sides(&f(DVec3::NAN), u), PLUS | MINUS);
+        assert_eq!(opposite(PLUS), MINUS);
+        assert_eq!(opposite(PLUS | MINUS), PLUS | MINUS);
     }
 
     proptest::proptest! {
