@@ -32,9 +32,10 @@
 //! out, and so are edges that no point of the light sees as a silhouette (`unseen_fold`:
 //! such an edge is a silhouette from no receiver either); edge-on faces (whose plane holds
 //! the axis) cast no shadow by the convention of `visibility::axis`, and degenerate faces
-//! (zero area) none by the same measure-zero argument, so neither takes part. The buffer over the remaining edges is the triangle
-//! buffer's scan-conversion over segments (`SpanPlan::of_segments`): its five formulas
-//! admit every edge that can cross a receiver's light triangle.
+//! (zero area) none by the same measure-zero argument, so neither takes part. The buffer
+//! over the remaining edges is the triangle buffer's scan-conversion over segments
+//! (`SpanPlan::of_segments`): its five formulas admit every edge that can cross a
+//! receiver's light triangle.
 
 use std::cell::RefCell;
 use std::sync::{Arc, OnceLock};
@@ -1292,7 +1293,9 @@ mod tests {
                 let (o1, o2) = (f1.n.dot(l - u), f2.n.dot(l - u));
                 // Signs that agree from a light point, each clear of rounding (1e-6 of its
                 // scale): a silhouette from there, which must be kept.
-                let clear = |o: f64, f: &FacePlane, at: DVec3| o.abs() > 1e-6 * f.scale * (at - u).length();
+                let clear = |o: f64, f: &FacePlane, at: DVec3| {
+                    o.abs() > 1e-6 * f.scale * (at - u).length()
+                };
                 if clear(o1, &f1, l) && clear(o2, &f2, l) && (o1 > 0.0) == (o2 > 0.0) {
                     proptest::prop_assert!(!unseen, "a silhouette from z = {z} left out");
                 }
