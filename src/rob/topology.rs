@@ -42,8 +42,12 @@ impl Hasher for WeldHasher {
         (self.0 ^ (self.0 >> 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15)
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
+        // A key's words arrive as one slice of bytes (std hashes an integer slice so):
+        // mixed a word at a time.
+        for w in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..w.len()].copy_from_slice(w);
+            self.write_u64(u64::from_le_bytes(b));
         }
     }
     fn write_u64(&mut self, w: u64) {
@@ -89,7 +93,9 @@ impl Topology {
         let mut local: Vec<u32> = Vec::new();
         for (positions, tris) in meshes {
             local.clear();
-            local.extend(positions.into_iter().map(|p| {
+            let positions = positions.into_iter();
+            ids.reserve(positions.size_hint().0);
+            local.extend(positions.map(|p| {
                 *ids.entry(key(p)).or_insert_with(|| {
                     pos.push(p);
                     pos.len() as u32 - 1
