@@ -35,8 +35,8 @@ pub struct Occluders {
 }
 
 /// The triangles of `m`, each vertex the exact f64 of its f32, relative to the scene's
-/// origin: origin + p is the world point Embree's triangle stands for.
-/// The triangles of `m`, in order, in parallel.
+/// origin (origin + p is the world point Embree's triangle stands for), in order, in
+/// parallel.
 fn mesh_triangles(m: &Mesh) -> impl IndexedParallelIterator<Item = [DVec3; 3]> + '_ {
     (0..m.triangle_count())
         .into_par_iter()
