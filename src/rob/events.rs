@@ -51,6 +51,7 @@ use super::topology::Topology;
 use crate::light::LinearLight;
 use crate::visibility::axis::{classify, AxisContact, Contact};
 use crate::visibility::frame::{to_light_parameter, Cyl, LightFrame};
+use crate::visibility::occluders::clippable;
 use crate::visibility::{
     Brute, BuildStats, LightPlane, Occluders, Occlusion, QueryCounters, SegmentTest, VisibleSet,
 };
@@ -94,6 +95,16 @@ const END_BAND: f64 = 1e-10;
 struct Pierce {
     z: f64,
     normal: DVec3,
+}
+
+/// How the light's axis meets a face kept for the events.
+enum AxisMeet {
+    /// Not at all.
+    Apart,
+    /// Strictly inside the face.
+    Pierce(Pierce),
+    /// At an edge or vertex of the face, at this height.
+    Touch(f64),
 }
 
 /// The mesh edges of one light's occluders that can carry an event, with their faces'
@@ -162,37 +173,54 @@ impl EdgeSet {
     pub fn new(tris: Vec<[DVec3; 3]>) -> (EdgeSet, Vec<DVec3>, Vec<[u32; 3]>) {
         let mut topo = Topology::of(tris.iter().copied());
         let ids: Vec<u32> = (0..tris.len() as u32).collect();
+        drop(tris);
         let verts = std::mem::take(&mut topo.pos);
-        EdgeSet::from_topology(&topo, verts, &tris, &ids)
+        EdgeSet::from_topology(&topo, verts, &ids)
     }
 
-    /// The edges of the frame triangles `tris`, triangle i being face `ids[i]` of `topo`,
-    /// whose welded vertices in the same frame are `verts` (each computed as the
-    /// triangles' corners were, so equal to them bit for bit). Faces of zero area and
-    /// edge-on faces are left out, and so are edges with two faces left that are flat;
-    /// returns the edges, `verts`, and the faces kept as welded vertices.
+    /// The edges of the faces `ids` of `topo`, whose welded vertices in the light's frame
+    /// are `verts` (each computed as the occluders' corners are, so a face is its frame
+    /// triangle bit for bit). Faces the clippers do not take (`clippable`), faces of zero
+    /// area and edge-on faces are left out, and so are edges with two faces left that are
+    /// flat or that no light point sees as a silhouette; returns the edges, `verts`, and
+    /// the faces kept as welded vertices.
     pub fn from_topology(
         topo: &Topology,
         verts: Vec<DVec3>,
-        tris: &[[DVec3; 3]],
         ids: &[u32],
     ) -> (EdgeSet, Vec<DVec3>, Vec<[u32; 3]>) {
         let mut es = EdgeSet::default();
         let mut on = vec![false; topo.faces()];
-        let mut fv: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
-        for (t, &f) in tris.iter().zip(ids) {
-            let n = (t[1] - t[0]).cross(t[2] - t[0]);
-            let scale = (t[1] - t[0]).length() * (t[2] - t[0]).length();
-            if !(n.length() > FLAT * scale) {
-                continue;
-            }
-            match classify(t) {
-                (AxisContact::EdgeOn, _) => continue,
-                (AxisContact::At(z), Some((_, _, Contact::Inside))) => {
-                    es.pierces.push(Pierce { z, normal: n })
+        // Each face's part, in parallel and in order: left out (None), or kept with where
+        // the axis meets it.
+        let looks: Vec<Option<(u32, AxisMeet)>> = ids
+            .par_iter()
+            .map(|&f| {
+                let t = topo.faces[f as usize].map(|i| verts[i as usize]);
+                if !clippable(&t) {
+                    return None;
                 }
-                (AxisContact::At(z), _) => es.touches.push(z),
-                _ => {}
+                let n = (t[1] - t[0]).cross(t[2] - t[0]);
+                let scale = (t[1] - t[0]).length() * (t[2] - t[0]).length();
+                if !(n.length() > FLAT * scale) {
+                    return None;
+                }
+                match classify(&t) {
+                    (AxisContact::EdgeOn, _) => None,
+                    (AxisContact::At(z), Some((_, _, Contact::Inside))) => {
+                        Some((f, AxisMeet::Pierce(Pierce { z, normal: n })))
+                    }
+                    (AxisContact::At(z), _) => Some((f, AxisMeet::Touch(z))),
+                    _ => Some((f, AxisMeet::Apart)),
+                }
+            })
+            .collect();
+        let mut fv: Vec<[u32; 3]> = Vec::with_capacity(looks.len());
+        for (f, axis) in looks.into_iter().flatten() {
+            match axis {
+                AxisMeet::Pierce(p) => es.pierces.push(p),
+                AxisMeet::Touch(z) => es.touches.push(z),
+                AxisMeet::Apart => {}
             }
             on[f as usize] = true;
             fv.push(topo.faces[f as usize]);
@@ -405,28 +433,27 @@ pub fn plan(
     let start = Instant::now();
     let frame = LightFrame::new(light);
     let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
-    let (tris, idx, culled) = occ.in_frame(&frame, light, cull.as_deref());
     let triangles = occ.len();
-    let (edges, verts, faces) = match (topology, occ.face.as_deref()) {
+    let ((edges, verts, faces), culled) = match (topology, occ.face.as_deref()) {
         (Some(topo), Some(face)) if face.len() == occ.len() => {
+            // The faces are taken from the welded vertices in the frame: no frame
+            // triangles are made (the fallback keeps the vertices and the faces' ids).
+            let (idx, culled) = occ.kept(light, cull.as_deref());
             let ids: Vec<u32> = idx.iter().map(|&i| face[i as usize]).collect();
             let origin = occ.origin;
             drop(occ);
+            drop(idx);
             let verts = topo
                 .pos
                 .par_iter()
                 .map(|&p| frame.to_frame_from(origin, p))
                 .collect();
-            drop(idx);
-            let edges = EdgeSet::from_topology(topo, verts, &tris, &ids);
-            // The frame triangles are most of a light's memory at this point: freed
-            // before the scan (the fallback keeps the welded vertices and their ids).
-            drop(tris);
-            edges
+            (EdgeSet::from_topology(topo, verts, &ids), culled)
         }
         _ => {
+            let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
             drop(occ);
-            EdgeSet::new(tris)
+            (EdgeSet::new(tris), culled)
         }
     };
     let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
@@ -1095,7 +1122,7 @@ mod tests {
             .map(|&f| all[f as usize].map(|p| frame.to_frame(p)))
             .collect();
         let verts = topo.pos.iter().map(|&p| frame.to_frame(p)).collect();
-        let (es, _, faces) = EdgeSet::from_topology(&topo, verts, &tris, &ids);
+        let (es, _, faces) = EdgeSet::from_topology(&topo, verts, &ids);
         let (alone, _, _) = EdgeSet::new(tris.clone());
         // The same edges as welding the eleven faces alone: the open face's three edges
         // (one its diagonal, now a boundary) have one face each.

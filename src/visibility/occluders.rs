@@ -201,14 +201,31 @@ impl Occluders {
     }
 
     /// The triangles in `frame`, with those that back-face culling removes for `light`
-    /// left out when `cull` says so for their mesh; returns (frame triangles, source
-    /// index of each, number culled).
+    /// left out when `cull` says so for their mesh (`kept`), and those not `clippable`;
+    /// returns (frame triangles, source index of each, number culled).
     pub fn in_frame(
         &self,
         frame: &LightFrame,
         light: &LinearLight,
         cull: Option<&[bool]>,
     ) -> (Vec<[DVec3; 3]>, Vec<u32>, usize) {
+        let (mut idx, culled) = self.kept(light, cull);
+        let mut out: Vec<[DVec3; 3]> = idx
+            .par_iter()
+            .map(|&i| self.tris[i as usize].map(|p| frame.to_frame_from(self.origin, p)))
+            .collect();
+        if !out.par_iter().all(clippable) {
+            let keep: Vec<bool> = out.iter().map(clippable).collect();
+            let mut k = keep.iter();
+            idx.retain(|_| *k.next().unwrap_or(&false));
+            out.retain(clippable);
+        }
+        (out, idx, culled)
+    }
+
+    /// The indices, in order, of the triangles that back-face culling keeps for `light`
+    /// (all of a mesh `cull` does not mark), and the number it removes.
+    pub fn kept(&self, light: &LinearLight, cull: Option<&[bool]>) -> (Vec<u32>, usize) {
         let (la, lb) = (light.a - self.origin, light.b - self.origin);
         let kept = |i: usize| -> bool {
             let (t, m) = (&self.tris[i], self.mesh_of[i] as usize);
@@ -223,37 +240,27 @@ impl Occluders {
             }
             true
         };
-        // In parallel, in order (rayon's collect keeps it): the triangles culling keeps,
-        // then their frame images, sized exactly.
-        let mut idx: Vec<u32> = (0..self.tris.len())
+        // In parallel, in order (rayon's collect keeps it), sized exactly.
+        let idx: Vec<u32> = (0..self.tris.len())
             .into_par_iter()
             .filter(|&i| kept(i))
             .map(|i| i as u32)
             .collect();
         let culled = self.tris.len() - idx.len();
-        let mut out: Vec<[DVec3; 3]> = idx
-            .par_iter()
-            .map(|&i| self.tris[i as usize].map(|p| frame.to_frame_from(self.origin, p)))
-            .collect();
-        // A triangle with a non-finite coordinate, or one so far out (beyond 1e100 light
-        // half-lengths) that products of three coordinates could overflow, is ignored: it
-        // cannot be clipped exactly, and hides nothing from a finite receiver. (The loader
-        // never produces one: its vertices are finite f32.)
-        let finite = |f: &[DVec3; 3]| {
-            f.iter()
-                .all(|p| p.is_finite() && p.abs().max_element() <= FAR)
-        };
-        if !out.par_iter().all(finite) {
-            let keep: Vec<bool> = out.iter().map(finite).collect();
-            let mut k = keep.iter();
-            idx.retain(|_| *k.next().unwrap_or(&false));
-            out.retain(finite);
-        }
-        (out, idx, culled)
+        (idx, culled)
     }
 }
 
-/// Largest frame coordinate of a triangle the clippers accept (see `in_frame`).
+/// Whether the clippers take frame triangle `t`: a triangle with a non-finite coordinate,
+/// or one so far out (beyond 1e100 light half-lengths) that products of three
+/// coordinates could overflow, is ignored: it cannot be clipped exactly, and hides nothing
+/// from a finite receiver. (The loader never produces one: its vertices are finite f32.)
+pub fn clippable(t: &[DVec3; 3]) -> bool {
+    t.iter()
+        .all(|p| p.is_finite() && p.abs().max_element() <= FAR)
+}
+
+/// Largest frame coordinate of a triangle the clippers accept (`clippable`).
 const FAR: f64 = 1e100;
 
 /// Triangles a chunk of `Occluders::cullable`'s parallel pass.
