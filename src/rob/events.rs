@@ -1049,32 +1049,10 @@ impl VisibleSet for EventClipper<'_> {
 mod tests {
     use super::*;
     use crate::light::Emission;
+    use crate::visibility::occluders::tests::cube;
 
     fn light(a: DVec3, b: DVec3) -> LinearLight {
         LinearLight::new(a, b, [1.0; 3], 1.0, Emission::Isotropic).unwrap()
-    }
-
-    /// The 12 triangles of an axis-aligned box, outward.
-    fn cube(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
-        let p = |i: usize| {
-            DVec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        };
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        quads
-            .iter()
-            .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
-            .collect()
     }
 
     #[test]

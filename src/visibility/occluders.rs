@@ -146,38 +146,59 @@ impl Occluders {
         let mid = light.center() - self.origin;
         let outside: Vec<DVec3> = outside.iter().map(|&p| p - self.origin).collect();
         let k = 1 + outside.len();
+        let points: Vec<DVec3> = std::iter::once(mid)
+            .chain(outside.iter().copied())
+            .collect();
+        // Per mesh, its bounds grown by `BOX_MARGIN`: a point outside them is outside the
+        // solid (winding number 0, which the sum would give to within far less than the
+        // 0.5 it is compared to), and a segment that misses them crosses none of its
+        // triangles (the margin is many times what Moller-Trumbore's f64 rounding could
+        // reach), so only the meshes whose bounds hold a point or meet the light segment
+        // have their triangles summed, and only for those points.
+        let bounds = self.mesh_bounds(&ok);
+        let near: Vec<(bool, Vec<bool>)> = bounds
+            .iter()
+            .map(|b| match b {
+                Some((lo, hi)) => (
+                    segment_meets_box(la, lb, *lo, *hi),
+                    points.iter().map(|&p| in_box(p, *lo, *hi)).collect(),
+                ),
+                None => (true, vec![true; k]),
+            })
+            .collect();
         // In parallel over fixed chunks of triangles, each chunk's meshes hit by the light
         // segment and its winding sums, then the chunks added in order: the same result
         // whatever the thread count.
         // Each chunk's sums cover only the meshes it holds (a mesh's triangles are
         // consecutive, so a few), not every mesh of the scene once a chunk.
-        let want = &ok;
-        let parts: Vec<(usize, Vec<bool>, Vec<f64>)> = self
-            .tris
-            .par_chunks(CULL_CHUNK)
-            .zip(self.mesh_of.par_chunks(CULL_CHUNK))
-            .map(|(tris, meshes)| {
-                let lo = meshes.iter().min().map_or(0, |&m| m as usize);
-                let hi = meshes.iter().max().map_or(0, |&m| m as usize + 1);
-                let mut hit = vec![false; hi - lo];
-                let mut winding = vec![0.0f64; (hi - lo) * k];
-                for (t, &m) in tris.iter().zip(meshes) {
-                    let (m, i) = (m as usize, m as usize - lo);
-                    if !want[m] || hit[i] {
-                        continue;
-                    }
-                    if segment_hits_triangle(la, lb, t) {
-                        hit[i] = true;
-                        continue;
-                    }
-                    winding[i * k] += solid_angle(t, mid);
-                    for (j, &p) in outside.iter().enumerate() {
-                        winding[i * k + 1 + j] += solid_angle(t, p);
+        let want: Vec<bool> = ok
+            .iter()
+            .zip(&near)
+            .map(|(&o, (seg, pts))| o && (*seg || pts.iter().any(|&p| p)))
+            .collect();
+        let want = &want;
+        let near = &near;
+        let parts: Vec<(usize, Vec<bool>, Vec<f64>)> = self.per_chunk(|lo, hi, tris, meshes| {
+            let mut hit = vec![false; hi - lo];
+            let mut winding = vec![0.0f64; (hi - lo) * k];
+            for (t, &m) in tris.iter().zip(meshes) {
+                let (m, i) = (m as usize, m as usize - lo);
+                if !want[m] || hit[i] {
+                    continue;
+                }
+                let (seg, pts) = &near[m];
+                if *seg && segment_hits_triangle(la, lb, t) {
+                    hit[i] = true;
+                    continue;
+                }
+                for (j, &p) in points.iter().enumerate() {
+                    if pts[j] {
+                        winding[i * k + j] += solid_angle(t, p);
                     }
                 }
-                (lo, hit, winding)
-            })
-            .collect();
+            }
+            (lo, hit, winding)
+        });
         let mut winding = vec![0.0f64; ok.len() * k];
         for (lo, hit, w) in parts {
             for (o, h) in ok[lo..].iter_mut().zip(hit) {
@@ -198,6 +219,64 @@ impl Occluders {
             }
         }
         ok
+    }
+
+    /// `f(lo, hi, triangles, their meshes)` of each chunk of `CULL_CHUNK` triangles, in
+    /// parallel, in chunk order, where lo..hi are the meshes the chunk holds (a mesh's
+    /// triangles are consecutive, so a few): per-mesh results of the chunks, merged in
+    /// that order, do not depend on the thread count.
+    fn per_chunk<R: Send>(
+        &self,
+        f: impl Fn(usize, usize, &[[DVec3; 3]], &[u32]) -> R + Sync,
+    ) -> Vec<R> {
+        self.tris
+            .par_chunks(CULL_CHUNK)
+            .zip(self.mesh_of.par_chunks(CULL_CHUNK))
+            .map(|(tris, meshes)| {
+                let lo = meshes.iter().min().map_or(0, |&m| m as usize);
+                let hi = meshes.iter().max().map_or(0, |&m| m as usize + 1);
+                f(lo, hi, tris, meshes)
+            })
+            .collect()
+    }
+
+    /// Per mesh that `want` marks, the bounds of its triangles grown by `BOX_MARGIN` of
+    /// their size (None for the others, and for a mesh without a triangle or with a
+    /// non-finite coordinate: no point or segment is then known to be apart from it).
+    fn mesh_bounds(&self, want: &[bool]) -> Vec<Option<(DVec3, DVec3)>> {
+        let nm = want.len();
+        let parts: Vec<(usize, Vec<(DVec3, DVec3)>)> = self.per_chunk(|lo, hi, tris, meshes| {
+            let mut b = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); hi - lo];
+            for (t, &m) in tris.iter().zip(meshes) {
+                if want.get(m as usize) == Some(&true) {
+                    let e = &mut b[m as usize - lo];
+                    for &p in t {
+                        // A non-finite coordinate makes the bounds everything (min and
+                        // max would pass over a NaN).
+                        let (lo, hi) = if p.is_finite() {
+                            (p, p)
+                        } else {
+                            (DVec3::NEG_INFINITY, DVec3::INFINITY)
+                        };
+                        *e = (e.0.min(lo), e.1.max(hi));
+                    }
+                }
+            }
+            (lo, b)
+        });
+        let mut all = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); nm];
+        for (lo, b) in parts {
+            for (a, b) in all[lo..].iter_mut().zip(b) {
+                *a = (a.0.min(b.0), a.1.max(b.1));
+            }
+        }
+        all.into_iter()
+            .map(|(lo, hi)| {
+                let finite = lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+                let grow = BOX_MARGIN * lo.abs().max(hi.abs()).max_element();
+                finite.then(|| (lo - DVec3::splat(grow), hi + DVec3::splat(grow)))
+            })
+            .collect()
     }
 
     /// The triangles in `frame`, with those that back-face culling removes for `light`
@@ -266,6 +345,40 @@ const FAR: f64 = 1e100;
 /// Triangles a chunk of `Occluders::cullable`'s parallel pass.
 const CULL_CHUNK: usize = 4096;
 
+/// How far `Occluders::cullable` grows a mesh's bounds, relative to their largest
+/// coordinate: 1e-9, millions of f64 roundings, so that the f64 tests of a point or a
+/// segment against the grown box never call apart what meets the true one.
+const BOX_MARGIN: f64 = 1e-9;
+
+/// Whether `p` is in the closed box [lo, hi] (false for a NaN coordinate: such a point is
+/// in no box, and its winding sum would be NaN, which counts as outside too).
+fn in_box(p: DVec3, lo: DVec3, hi: DVec3) -> bool {
+    p.cmpge(lo).all() && p.cmple(hi).all()
+}
+
+/// Whether the closed segment p-q can meet the closed box [lo, hi] (slabs in f64; true
+/// unless shown apart, so a NaN gives true).
+fn segment_meets_box(p: DVec3, q: DVec3, lo: DVec3, hi: DVec3) -> bool {
+    let d = q - p;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if p[k] < lo[k] || p[k] > hi[k] {
+                return false;
+            }
+            continue;
+        }
+        let (a, b) = ((lo[k] - p[k]) / d[k], (hi[k] - p[k]) / d[k]);
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        t0 = t0.max(a);
+        t1 = t1.min(b);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
 /// Solid angle of triangle t seen from p (Van Oosterom and Strackee 1983), signed by
 /// orientation.
 fn solid_angle(t: &[DVec3; 3], p: DVec3) -> f64 {
@@ -298,4 +411,106 @@ pub(crate) fn segment_hits_triangle(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool 
     }
     let tt = e2.dot(qv) / det;
     (0.0..=1.0).contains(&tt)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::light::Emission;
+
+    fn light(a: DVec3, b: DVec3) -> LinearLight {
+        LinearLight::new(a, b, [1.0; 3], 1.0, Emission::Isotropic).unwrap()
+    }
+
+    /// The 12 triangles of an axis-aligned box, outward (the other modules' tests use it
+    /// too).
+    pub(crate) fn cube(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
+        let p = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        };
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        quads
+            .iter()
+            .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
+            .collect()
+    }
+
+    /// One closed outward mesh of two unit cubes with a gap between them (its bounds hold
+    /// points outside its solid), and an open sheet as a second mesh.
+    fn two_cubes_and_a_sheet() -> Occluders {
+        let mut tris = cube(DVec3::ZERO, DVec3::ONE);
+        tris.extend(cube(DVec3::new(2.0, 0.0, 0.0), DVec3::new(3.0, 1.0, 1.0)));
+        let sheet = [
+            DVec3::new(-5.0, -1.0, -5.0),
+            DVec3::new(5.0, -1.0, -5.0),
+            DVec3::new(0.0, -1.0, 5.0),
+        ];
+        let mut mesh_of = vec![0; tris.len()];
+        tris.push(sheet);
+        mesh_of.push(1);
+        Occluders {
+            tris,
+            origin: DVec3::ZERO,
+            mesh_of,
+            orientation: vec![Some(true), None],
+            face: None,
+        }
+    }
+
+    #[test]
+    fn culling_holds_for_a_closed_mesh_only_with_the_light_and_eye_outside_its_solid() {
+        let occ = two_cubes_and_a_sheet();
+        let eye = [DVec3::new(1.5, 0.5, 9.0)];
+        let cull = |a: DVec3, b: DVec3, outside: &[DVec3]| occ.cullable(&light(a, b), outside);
+        let z = |x: f64, y: f64, z0: f64, z1: f64| (DVec3::new(x, y, z0), DVec3::new(x, y, z1));
+        // Above both cubes: cullable (the open sheet never is).
+        let (a, b) = z(1.5, 3.0, 0.2, 0.8);
+        assert_eq!(cull(a, b, &eye), vec![true, false]);
+        // In the gap between the cubes, inside the mesh's bounds but outside its solid:
+        // the winding sums decide, and say outside.
+        let (a, b) = z(1.5, 0.5, 0.2, 0.8);
+        assert_eq!(cull(a, b, &eye), vec![true, false]);
+        // Inside a cube.
+        let (a, b) = z(0.5, 0.5, 0.2, 0.8);
+        assert_eq!(cull(a, b, &eye), vec![false, false]);
+        // Through a face, the light's middle outside.
+        let (a, b) = z(2.5, 0.5, -3.0, 0.6);
+        assert_eq!(cull(a, b, &eye), vec![false, false]);
+        // Just clear of a face, beside the bounds: cullable.
+        let (a, b) = z(3.0 + 1e-6, 0.5, -3.0, 0.6);
+        assert_eq!(cull(a, b, &eye), vec![true, false]);
+        // The eye inside the second cube, or in the gap.
+        let (a, b) = z(1.5, 3.0, 0.2, 0.8);
+        assert_eq!(cull(a, b, &[DVec3::new(2.5, 0.5, 0.5)]), vec![false, false]);
+        assert_eq!(cull(a, b, &[DVec3::new(1.5, 0.5, 0.5)]), vec![true, false]);
+    }
+
+    #[test]
+    fn a_segment_meets_a_box_unless_a_slab_parts_them() {
+        let (lo, hi) = (DVec3::ZERO, DVec3::ONE);
+        let meets =
+            |p: [f64; 3], q: [f64; 3]| segment_meets_box(DVec3::from(p), DVec3::from(q), lo, hi);
+        assert!(meets([-1.0, 0.5, 0.5], [2.0, 0.5, 0.5]));
+        assert!(meets([0.5, 0.5, 0.5], [0.6, 0.6, 0.6]));
+        // Along an axis through a corner: closed box.
+        assert!(meets([1.0, 1.0, -1.0], [1.0, 1.0, 2.0]));
+        assert!(!meets([1.0 + 1e-12, 1.0, -1.0], [1.0 + 1e-12, 1.0, 2.0]));
+        // Short of the box, and a diagonal past its corner.
+        assert!(!meets([-1.0, 0.5, 0.5], [-0.1, 0.5, 0.5]));
+        assert!(!meets([-1.0, 1.0, 0.5], [1.0, 3.0, 0.5]));
+        assert!(meets([-1.0, -0.1, 0.5], [1.0, 1.9, 0.5]));
+        assert!(meets([f64::NAN, 0.5, 0.5], [2.0, 0.5, 0.5]));
+        assert!(!in_box(DVec3::new(f64::NAN, 0.5, 0.5), lo, hi));
+    }
 }
