@@ -162,3 +162,50 @@ fn an_analytic_pass_stops_when_asked_part_way() {
     assert!(r.is_ok());
     assert_eq!(done, total);
 }
+
+/// Each buffer's build names its phases in order, from the gathering of its occluders to
+/// the cells' layout (the scene's adjacency once, with the first light of the events
+/// method), each timed once: their sum is at most the build's time.
+#[test]
+fn a_buffer_build_reports_its_phases_within_its_time() {
+    let mut scene = common::shipped("airplane-blocks.toml", 48, 36);
+    scene.render.shadows = ShadowMode::Analytic;
+    let s = common::Setup::new(scene, 1);
+    let opts = SelectionOptions::default();
+    let names = |b: &penumbra::visibility::BuildStats| -> Vec<&str> {
+        b.phases.iter().map(|p| p.0).collect()
+    };
+    let rob = [
+        "gather",
+        "cull and frame",
+        "receiver reach",
+        "scan",
+        "cells",
+    ];
+    let events = ["gather", "cull", "edges", "receiver boxes", "scan", "cells"];
+    // The first light of the events method builds the scene's adjacency after gathering.
+    let first_events: Vec<&str> = [events[0], "adjacency"]
+        .into_iter()
+        .chain(events[1..].iter().copied())
+        .collect();
+    for (selection, first, rest) in [
+        (Selection::Rob, rob.to_vec(), rob.to_vec()),
+        (Selection::Events, first_events, events.to_vec()),
+    ] {
+        let r = streamed(&s, selection, &opts, usize::MAX);
+        let builds: Vec<_> = r.stats.builds.iter().flatten().collect();
+        assert_eq!(builds.len(), 2, "{selection:?}: a buffer a light");
+        assert_eq!(names(builds[0]), first, "{selection:?}");
+        assert_eq!(names(builds[1]), rest, "{selection:?}");
+        for b in builds {
+            assert!(b.phases.iter().all(|p| p.1 >= 0.0 && p.1.is_finite()));
+            let sum: f64 = b.phases.iter().map(|p| p.1).sum();
+            // Each phase is an interval of the build's own, so only the rounding of the
+            // seconds' sums can put them above it.
+            assert!(
+                sum <= b.build_s * (1.0 + 1e-9) + 1e-9,
+                "{selection:?}: {b:?}"
+            );
+        }
+    }
+}

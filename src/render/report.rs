@@ -113,8 +113,18 @@ impl RenderReport {
                     } else {
                         String::new()
                     };
+                    let phases = if b.phases.is_empty() {
+                        String::new()
+                    } else {
+                        let each: Vec<String> = b
+                            .phases
+                            .iter()
+                            .map(|(name, s)| format!("{name} {s:.3}"))
+                            .collect();
+                        format!(" ({})", each.join(", "))
+                    };
                     s += &format!(
-                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces{}, {} spans, {} entries{} in {} cells, {:.1} MiB, built in {:.3} s\n",
+                        "  light {}: {} triangles ({} culled, {} edge-on), {} pieces{}, {} spans, {} entries{} in {} cells, {:.1} MiB, built in {:.3} s{}\n",
                         i + 1,
                         b.triangles,
                         b.culled,
@@ -126,7 +136,8 @@ impl RenderReport {
                         thinned,
                         b.cells_filled,
                         b.bytes as f64 / (1 << 20) as f64,
-                        b.build_s
+                        b.build_s,
+                        phases
                     );
                 }
                 None if matches!(self.method, Method::Analytic { .. }) => {

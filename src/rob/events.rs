@@ -53,7 +53,8 @@ use crate::visibility::axis::{classify, AxisContact, Contact};
 use crate::visibility::frame::{to_light_parameter, Cyl, LightFrame};
 use crate::visibility::occluders::clippable;
 use crate::visibility::{
-    Brute, BuildStats, LightPlane, Occluders, Occlusion, QueryCounters, SegmentTest, VisibleSet,
+    Brute, BuildStats, Laps, LightPlane, Occluders, Occlusion, QueryCounters, SegmentTest,
+    VisibleSet,
 };
 
 /// Relative size below which a face's area, or the dihedral deviation between two faces
@@ -431,6 +432,7 @@ pub fn plan(
     topology: Option<&Topology>,
 ) -> (SpanPlan, Arc<EventShared>) {
     let start = Instant::now();
+    let mut laps = Laps::start();
     let frame = LightFrame::new(light);
     let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
     let triangles = occ.len();
@@ -443,6 +445,7 @@ pub fn plan(
             let origin = occ.origin;
             drop(occ);
             drop(idx);
+            laps.lap("cull");
             let verts = topo
                 .pos
                 .par_iter()
@@ -453,11 +456,16 @@ pub fn plan(
         _ => {
             let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
             drop(occ);
+            laps.lap("cull and frame");
             (EdgeSet::new(tris), culled)
         }
     };
+    laps.lap("edges");
     let (n, m) = (opts.sectors.max(1), opts.bands.max(1));
     let mut boxes = filter.map(|rs| ReceiverBoxes::of(&frame, rs, n, m));
+    if boxes.is_some() {
+        laps.lap("receiver boxes");
+    }
     let r_max = boxes.as_mut().map(|b| std::mem::take(&mut b.r_max));
     let recs = &edges.recs;
     let wedge = |e: u32, cell: usize| {
@@ -470,6 +478,8 @@ pub fn plan(
     // Where the scan thinned (its entries then carry their slabs), the query needs the
     // cells' splits.
     let split = boxes.and_then(|b| plan.thinned.then_some(b.split));
+    laps.lap("scan");
+    plan.stats.phases = laps.phases();
     plan.stats.triangles = triangles;
     plan.stats.culled = culled;
     plan.stats.unseen = edges.unseen;

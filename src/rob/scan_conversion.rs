@@ -30,7 +30,7 @@ use super::pieces::{decompose, decompose_segment, span_bounds_dir, Piece};
 use crate::light::LinearLight;
 use crate::visibility::axis::AxisContact;
 use crate::visibility::frame::{hav_phi, sector_of, theta_of, LightFrame};
-use crate::visibility::{BuildStats, Occluders};
+use crate::visibility::{BuildStats, Laps, Occluders};
 
 /// Buffer resolution and options.
 #[derive(Clone, Debug, PartialEq)]
@@ -172,18 +172,23 @@ impl SpanPlan {
         filter: Option<&[DVec3]>,
     ) -> SpanPlan {
         let start = Instant::now();
+        let mut laps = Laps::start();
         let frame = LightFrame::new(light);
         let cull = opts.cull.then(|| occ.cullable(light, &opts.outside));
         let (tris, _, culled) = occ.in_frame(&frame, light, cull.as_deref());
         let triangles = occ.len();
         drop(cull);
         drop(occ);
+        laps.lap("cull and frame");
         let r_max =
             filter.map(|rs| receiver_reach(&frame, rs, opts.sectors.max(1), opts.bands.max(1)));
+        laps.lap("receiver reach");
         let mut plan = Self::from_items(frame, opts, &tris, decompose, r_max, None, false);
+        laps.lap("scan");
         plan.stats.triangles = triangles;
         plan.stats.culled = culled;
         plan.stats.build_s = start.elapsed().as_secs_f64();
+        plan.stats.phases = laps.phases();
         plan
     }
 
@@ -275,6 +280,7 @@ impl SpanPlan {
             bytes: 0,
             groups: 0,
             build_s: 0.0,
+            phases: Vec::new(),
             shared_with: None,
         };
         let mut plan = SpanPlan {

@@ -188,6 +188,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         };
         let stats = match selection {
             Selection::Rob => {
+                let gathered = vec![("gather", t.elapsed().as_secs_f64())];
                 let filter = self.filter_points(&occ, receivers);
                 let plan = SpanPlan::new_owned(light, occ, &opts.rob, filter);
                 if plan.is_empty() {
@@ -196,7 +197,7 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                     return Ok(());
                 }
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet> { Box::new(rob) };
-                Some(self.query_plan(receivers, group, &members, &plan, t, &wrap))
+                Some(self.query_plan(receivers, group, &members, &plan, (t, gathered), &wrap))
             }
             Selection::Events => {
                 // Never skipped for an empty edge buffer: a face wider than every light
@@ -207,16 +208,21 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                 } else {
                     self.filter_points(&occ, receivers)
                 };
-                let topology = self
-                    .topology
-                    .get_or_init(|| Topology::of_indexed(Occluders::scene_meshes(scene)));
+                let mut gathered = vec![("gather", t.elapsed().as_secs_f64())];
+                if self.topology.get().is_none() {
+                    let a = Instant::now();
+                    self.topology
+                        .get_or_init(|| Topology::of_indexed(Occluders::scene_meshes(scene)));
+                    gathered.push(("adjacency", a.elapsed().as_secs_f64()));
+                }
+                let topology = self.topology.get();
                 let (plan, shared) =
-                    crate::rob::events::plan(light, occ, &opts.rob, filter, Some(topology));
+                    crate::rob::events::plan(light, occ, &opts.rob, filter, topology);
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
                     Box::new(EventClipper::new(rob, shared.clone(), rays))
                 };
-                Some(self.query_plan(receivers, group, &members, &plan, t, &wrap))
+                Some(self.query_plan(receivers, group, &members, &plan, (t, gathered), &wrap))
             }
             _ => {
                 let c = build_clipper(light, &occ, selection, opts, None)?;
@@ -259,17 +265,20 @@ impl<'p, 'a> Accumulator<'p, 'a> {
     /// budget), each range wrapped into its clipper by `wrap` and queried by the receivers
     /// that read it; returns the build's statistics (the most bytes held at once), with the
     /// build time since `t` (the gathering and the plan) plus the layouts, which it also
-    /// adds to the pass's.
+    /// adds to the pass's, and its phases: `gathered` (those timed before the plan: the
+    /// gathering, and the scene's adjacency where this light built it), the plan's, then
+    /// the layouts ("cells").
     fn query_plan<'w>(
         &mut self,
         receivers: &[Receiver],
         group: &LightGroup,
         members: &[Member],
         plan: &SpanPlan,
-        t: Instant,
+        (t, gathered): (Instant, Vec<(&'static str, f64)>),
         wrap: &dyn Fn(Rob) -> Box<dyn VisibleSet + 'w>,
     ) -> BuildStats {
         let mut build_s = t.elapsed().as_secs_f64();
+        let mut layout_s = 0.0;
         let ranges = plan.ranges(self.pass.cell_budget_bytes / ENTRY_BYTES);
         // Receivers by the range of the sector they read, in receiver order; a point on the
         // axis reads no cell and goes to the first range.
@@ -296,16 +305,20 @@ impl<'p, 'a> Accumulator<'p, 'a> {
         for (range, who) in ranges.iter().zip(&by_range) {
             let t = Instant::now();
             let rob = plan.cells(range.clone());
-            build_s += t.elapsed().as_secs_f64();
+            layout_s += t.elapsed().as_secs_f64();
             held = held.max(rob.stats().bytes);
             let clipper = wrap(rob);
             let who = (ranges.len() > 1).then_some(who.as_slice());
             self.query(receivers, group, members, Some(clipper.as_ref()), who);
         }
+        build_s += layout_s;
         let mut b = plan.stats().clone();
         b.bytes = held;
         b.groups = ranges.len();
         b.build_s = build_s;
+        b.phases = gathered;
+        b.phases.extend_from_slice(&plan.stats().phases);
+        b.phases.push(("cells", layout_s));
         self.build_s += build_s;
         b
     }

@@ -39,6 +39,11 @@ pub struct BuildStats {
     pub groups: usize,
     /// Wall time of the build, seconds.
     pub build_s: f64,
+    /// Named parts of `build_s`, in the order they ran (seconds): what the build timed
+    /// phase by phase (the buffers: gathering the occluders, culling, the edges, the
+    /// receiver filter, the scan, the cells' layout); the rest of `build_s` is
+    /// bookkeeping between them. Empty for a structure that times only its whole build.
+    pub phases: Vec<(&'static str, f64)>,
     /// Where a row of collinear lights shares one structure (`shadows::groups`): for every
     /// light of the row but the first, the index of the first, whose statistics these are
     /// (counted once, there); None for a light with a structure of its own.
@@ -86,5 +91,34 @@ impl std::ops::AddAssign for QueryCounters {
         self.events += o.events;
         self.rays += o.rays;
         self.fallbacks += o.fallbacks;
+    }
+}
+
+/// A build's phases timed one after another, for `BuildStats::phases`.
+#[derive(Debug)]
+pub struct Laps {
+    at: std::time::Instant,
+    phases: Vec<(&'static str, f64)>,
+}
+
+impl Laps {
+    /// Starts the first phase now.
+    pub fn start() -> Laps {
+        Laps {
+            at: std::time::Instant::now(),
+            phases: Vec::new(),
+        }
+    }
+
+    /// Ends the running phase as `name` and starts the next.
+    pub fn lap(&mut self, name: &'static str) {
+        let now = std::time::Instant::now();
+        self.phases.push((name, (now - self.at).as_secs_f64()));
+        self.at = now;
+    }
+
+    /// The phases ended so far.
+    pub fn phases(self) -> Vec<(&'static str, f64)> {
+        self.phases
     }
 }

@@ -26,7 +26,7 @@ pub mod light_plane;
 pub mod occluders;
 
 pub use brute::{Brute, SegmentTest};
-pub use counters::{BuildStats, QueryCounters};
+pub use counters::{BuildStats, Laps, QueryCounters};
 pub use frame::LightFrame;
 pub use light_plane::LightPlane;
 pub use occluders::Occluders;
