@@ -496,6 +496,9 @@ pub fn plan(
     (plan, Arc::new(shared))
 }
 
+/// One slab's box of `ReceiverBoxes`: centre, half extents, and its sector's axes.
+type SlabBox = (DVec3, DVec3, (f64, f64));
+
 /// Bounds of the receivers that read each cell, as boxes in the axes of the cell's sector
 /// (radial, tangential, z about the sector's middle angle), for the wedge filter: an edge of
 /// two faces is a silhouette from P only where P is on the same side of both faces' planes
@@ -505,15 +508,14 @@ pub fn plan(
 /// from the axis (below and from the middle of the cell's r range), each with its own box:
 /// a cell stores an edge that some slab needs, and tells the query which slabs do.
 struct ReceiverBoxes {
-    /// Per cell and slab (index cell * SLABS + slab): the box's centre (frame coordinates)
-    /// and half extents along the axes; None where no receiver is in the slab.
-    boxes: Vec<Option<(DVec3, DVec3)>>,
+    /// Per cell and slab (index cell * SLABS + slab): the box's centre (frame coordinates),
+    /// half extents along the axes, and the axes (its sector's middle direction, cos and
+    /// sin: kept with the box, so the filter finds them without dividing the cell by m);
+    /// None where no receiver is in the slab.
+    boxes: Vec<Option<SlabBox>>,
     /// Per cell: the r from which its receivers are in slab 1 (infinite for a cell no
     /// receiver reads).
     split: Vec<f64>,
-    /// Per sector: (cos, sin) of its middle angle.
-    axes: Vec<(f64, f64)>,
-    m: u32,
     /// The receiver filter, per cell the largest r of its receivers (`receiver_reach`,
     /// computed in the same pass), until the plan takes it.
     r_max: Vec<f64>,
@@ -553,8 +555,8 @@ impl ReceiverBoxes {
         // A receiver's cell, r and point in its sector's axes.
         let place = |x: DVec3| {
             let p = frame.to_frame(x);
-            let (cell, r) = super::scan_conversion::receiver_cell(p, n, m);
-            let (c, s) = axes[(cell / m) as usize];
+            let (sector, cell, r) = super::scan_conversion::receiver_sector_cell(p, n, m);
+            let (c, s) = axes[sector as usize];
             (
                 cell as usize,
                 r,
@@ -639,14 +641,12 @@ impl ReceiverBoxes {
                 let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
                 let centre = DVec3::new(mid.x * c - mid.y * s, mid.x * s + mid.y * c, mid.z);
                 let pad = WEDGE_MARGIN * (centre.length() + half.length());
-                Some((centre, half + DVec3::splat(pad)))
+                Some((centre, half + DVec3::splat(pad), (c, s)))
             })
             .collect();
         ReceiverBoxes {
             boxes,
             split,
-            axes,
-            m,
             r_max,
         }
     }
@@ -663,10 +663,9 @@ impl ReceiverBoxes {
         // of those of the light point it sees it at (`unseen_fold`).
         let wanted = opposite(r.light);
         move |cell: usize| {
-            let (c, s) = self.axes[cell / self.m as usize];
             let mut bits = 0u8;
             for k in 0..SLABS {
-                let Some((centre, half)) = self.boxes[cell * SLABS + k] else {
+                let Some((centre, half, (c, s))) = self.boxes[cell * SLABS + k] else {
                     continue;
                 };
                 let Some(planes) = planes else {

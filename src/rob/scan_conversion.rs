@@ -476,9 +476,20 @@ fn receiver_reach(frame: &LightFrame, rs: &[DVec3], n: u32, m: u32) -> Vec<f64> 
 /// The cell a query from frame point `p` reads, and its distance r from the axis, computed
 /// exactly as the query computes them (same hypot, same theta and haversine).
 pub(super) fn receiver_cell(p: DVec3, n: u32, m: u32) -> (u32, f64) {
+    let (_, cell, r) = receiver_sector_cell(p, n, m);
+    (cell, r)
+}
+
+/// `receiver_cell` with the cell's sector (its cell / m, without the division).
+pub(super) fn receiver_sector_cell(p: DVec3, n: u32, m: u32) -> (u32, u32, f64) {
     let r = p.x.hypot(p.y);
     // psi is not needed here: the cell only (Cyl would compute it).
-    (cell_index(theta_of(p.x, p.y), hav_phi(r * r, p.z), n, m), r)
+    let theta = theta_of(p.x, p.y);
+    (
+        sector_of(theta, n),
+        cell_index(theta, hav_phi(r * r, p.z), n, m),
+        r,
+    )
 }
 
 /// Each sector's theta range, widened by SECTOR_PAD, with the directions of its ends.
