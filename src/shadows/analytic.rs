@@ -84,14 +84,17 @@ pub fn irradiance(
             .map(|i| LightGroup::single(i, &lights[i]))
             .collect()
     };
+    // The receivers' reach, once for every light (in the first light's build time).
+    let reach = std::cell::OnceCell::new();
     for group in groups {
         if (pass.cancel)() {
             break;
         }
         let t = Instant::now();
+        let reach = *reach.get_or_init(|| ReceiverReach::of(scene, receivers));
         // The surfaces holding the light hide none of it (see `mounted`).
         let gather = |l: &LinearLight| match clipper {
-            Some(_) => super::mounted::without_holders(occluders_for(scene, l, receivers), l),
+            Some(_) => super::mounted::without_holders(occluders_within(scene, l, &reach), l),
             None => Occluders::default(),
         };
         let occ = gather(&group.union);
@@ -714,11 +717,12 @@ pub fn evaluate(
     (e, s)
 }
 
-/// Bounds of the receiver points.
+/// Bounds of the receiver points (in parallel: min and max are exact, so any grouping gives
+/// the same bounds).
 pub fn receiver_bounds(rs: &[Receiver]) -> (DVec3, DVec3) {
-    rs.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), r| (lo.min(r.x), hi.max(r.x)),
+    rs.par_iter().map(|r| (r.x, r.x)).reduce(
+        || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
     )
 }
 
@@ -736,13 +740,39 @@ pub fn receiver_bounds(rs: &[Receiver]) -> (DVec3, DVec3) {
 /// receivers above their own surface by more. A mesh is dropped when none
 /// of its triangles can shadow; degenerate triangles count as able to, conservatively.
 pub fn occluders_for(scene: &Scene, light: &LinearLight, receivers: &[Receiver]) -> Occluders {
-    let (lo, hi) = receiver_bounds(receivers);
+    occluders_within(scene, light, &ReceiverReach::of(scene, receivers))
+}
+
+/// What `occluders_for` needs of the receivers and the scene, the same for every light: the
+/// receivers' bounds and the margin of "strictly" (64 roundings of the scene's size).
+/// A pass computes it once for all its lights (the bounds read every receiver).
+#[derive(Clone, Copy, Debug)]
+pub struct ReceiverReach {
+    lo: DVec3,
+    hi: DVec3,
+    margin: f64,
+}
+
+impl ReceiverReach {
+    /// The reach of `receivers` in `scene`.
+    pub fn of(scene: &Scene, receivers: &[Receiver]) -> ReceiverReach {
+        let (lo, hi) = receiver_bounds(receivers);
+        let (slo, shi) = scene.bounds();
+        ReceiverReach {
+            lo,
+            hi,
+            margin: 64.0 * (f64::EPSILON / 2.0) * (shi - slo).length().max(1.0),
+        }
+    }
+}
+
+/// `occluders_for` from the receivers' `reach` (`ReceiverReach::of` the same scene).
+pub fn occluders_within(scene: &Scene, light: &LinearLight, reach: &ReceiverReach) -> Occluders {
+    let ReceiverReach { lo, hi, margin } = *reach;
     if !(lo.cmple(hi).all()) {
         // No receiver: nothing to shadow.
         return Occluders::default();
     }
-    let (slo, shi) = scene.bounds();
-    let margin = 64.0 * (f64::EPSILON / 2.0) * (shi - slo).length().max(1.0);
     let corners: Vec<DVec3> = (0..8)
         .map(|k| {
             DVec3::new(
