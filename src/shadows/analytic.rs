@@ -91,10 +91,12 @@ pub fn irradiance(
             break;
         }
         let t = Instant::now();
-        let reach = *reach.get_or_init(|| ReceiverReach::of(scene, receivers));
         // The surfaces holding the light hide none of it (see `mounted`).
         let gather = |l: &LinearLight| match clipper {
-            Some(_) => super::mounted::without_holders(occluders_within(scene, l, &reach), l),
+            Some(_) => {
+                let reach = reach.get_or_init(|| ReceiverReach::of(scene, receivers));
+                super::mounted::without_holders(occluders_within(scene, l, reach), l)
+            }
             None => Occluders::default(),
         };
         let occ = gather(&group.union);
