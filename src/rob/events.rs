@@ -384,8 +384,8 @@ type Event = (f64, i32);
 thread_local! {
     /// A query's events (z, step) and level runs: reused, so that a query allocates
     /// nothing once they have grown.
-    static SCRATCH: RefCell<(Vec<Event>, Vec<Run>)> =
-        const { RefCell::new((Vec::new(), Vec::new())) };
+    static SCRATCH: RefCell<(Vec<Event>, Vec<Run>, Vec<u32>)> =
+        const { RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
 }
 
 /// What the events clipper of one light keeps beside its buffer, shared by every range of
@@ -799,9 +799,9 @@ impl EventClipper<'_> {
         if self.shared.edges.touches.iter().any(|&z| z > zl && z < zh) {
             return Err(Fallback::Degenerate);
         }
-        SCRATCH.with_borrow_mut(|(events, runs)| {
+        SCRATCH.with_borrow_mut(|(events, runs, cands)| {
             events.clear();
-            self.edge_events(&lp, p, (zl, zh), events, c)?;
+            self.edge_events(&lp, p, (zl, zh), events, cands, c)?;
             self.pierce_events(p, (zl, zh), events, c)?;
             events.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
             levels(events, (zl, zh), runs);
@@ -817,11 +817,11 @@ impl EventClipper<'_> {
         p: DVec3,
         (zl, zh): (f64, f64),
         events: &mut Vec<(f64, i32)>,
+        cands: &mut Vec<u32>,
         c: &mut QueryCounters,
     ) -> Result<(), Fallback> {
         let cyl = Cyl::with_r(p, lp.r_p);
         let mut tested = 0u64;
-        let mut result = Ok(());
         let (r_p, z_p) = (lp.r_p, lp.z_p);
         let edges = &self.shared.edges;
         // The bit of this receiver's slab in a thinned plan's entries: an entry without it
@@ -830,21 +830,27 @@ impl EventClipper<'_> {
             let cell = cell_index(cyl.theta, cyl.hav_phi, self.rob.n, self.rob.m) as usize;
             1u32 << (SLAB_SHIFT as usize + slab_of(r_p, split[cell]))
         });
+        // The candidates first, then their records: the records' loads are issued
+        // together (each candidate's tests would otherwise wait for its record in turn).
+        cands.clear();
         self.rob.for_each_candidate(&cyl, &mut tested, |piece| {
-            let piece = match slab {
-                Some(bit) if piece & bit == 0 => {
-                    c.passed += 1;
-                    return true;
-                }
-                Some(_) => piece & ITEM_MASK,
-                None => piece,
-            };
+            c.passed += 1;
+            match slab {
+                Some(bit) if piece & bit == 0 => {}
+                Some(_) => cands.push(piece & ITEM_MASK),
+                None => cands.push(piece),
+            }
+            true
+        });
+        c.tested += tested;
+        let touch: f64 = cands.iter().map(|&k| edges.recs[k as usize].u.x).sum();
+        std::hint::black_box(touch);
+        for &piece in cands.iter() {
             let r = &edges.recs[piece as usize];
             let (u, v) = (r.u, r.v);
             let (du, dv) = (lp.delta(u), lp.delta(v));
-            c.passed += 1;
             if (du > 0.0 && dv > 0.0) || (du < 0.0 && dv < 0.0) {
-                return true;
+                continue;
             }
             c.clipped += 1;
             // The faces' sides of P: +1 per face with n . (P - u) > 0, -1 per other face.
@@ -863,7 +869,7 @@ impl EventClipper<'_> {
                 balance += if o > 0.0 { 1 } else { -1 };
             }
             if balance == 0 && !unsure {
-                return true;
+                continue;
             }
             // The step: a face on the +z side of the plane (P, u, v) steps +1. That side is
             // the one of orientation sign nz = ((u - P) x (v - P)).z, and a face's
@@ -880,15 +886,14 @@ impl EventClipper<'_> {
             if !(f_lo > 0.0 && f_hi > 0.0) {
                 // Outside, or on a side through P: an event at an end of the light only
                 // shifts every level alike.
-                return true;
+                continue;
             }
             let tol = AXIS_TOL * u.abs().max_element().max(v.abs().max_element());
             if q[0] < -tol {
-                return true;
+                continue;
             }
             if w <= NEAR_P * r_p {
-                result = Err(Fallback::Degenerate);
-                return false;
+                return Err(Fallback::Degenerate);
             }
             let z = (z_p + dz / w).clamp(zl, zh);
             if q[0] <= tol || unsure || du == 0.0 || dv == 0.0 {
@@ -896,17 +901,14 @@ impl EventClipper<'_> {
                 // values: harmless at an end of the light (it would shift every level
                 // alike but for a sliver), else the triangle path answers.
                 if z - zl <= END_BAND || zh - z <= END_BAND {
-                    return true;
+                    continue;
                 }
-                result = Err(Fallback::Degenerate);
-                return false;
+                return Err(Fallback::Degenerate);
             }
             c.events += 1;
             events.push((z, step));
-            true
-        });
-        c.tested += tested;
-        result
+        }
+        Ok(())
     }
 
     /// The steps where the light passes through a face, within [zl, zh].
