@@ -214,15 +214,20 @@ impl<'p, 'a> Accumulator<'p, 'a> {
                     self.filter_points(&occ, receivers)
                 };
                 let mut gathered = vec![("gather", t.elapsed().as_secs_f64())];
-                if self.topology.get().is_none() {
-                    let a = Instant::now();
-                    self.topology
-                        .get_or_init(|| Topology::of_indexed(Occluders::scene_meshes(scene)));
-                    gathered.push(("adjacency", a.elapsed().as_secs_f64()));
-                }
-                let topology = self.topology.get();
+                // Built by the pass's first events light, and timed as its phase.
+                let topology = match self.topology.get() {
+                    Some(topo) => topo,
+                    None => {
+                        let a = Instant::now();
+                        let topo = self
+                            .topology
+                            .get_or_init(|| Topology::of_indexed(Occluders::scene_meshes(scene)));
+                        gathered.push(("adjacency", a.elapsed().as_secs_f64()));
+                        topo
+                    }
+                };
                 let (plan, shared) =
-                    crate::rob::events::plan(light, occ, &opts.rob, filter, topology);
+                    crate::rob::events::plan(light, occ, &opts.rob, filter, Some(topology));
                 let rays = self.pass.occlusion;
                 let wrap = |rob: Rob| -> Box<dyn VisibleSet + '_> {
                     Box::new(EventClipper::new(rob, shared.clone(), rays))
